@@ -1,0 +1,3 @@
+from horseleg_cli.cli.app import main
+
+main()
