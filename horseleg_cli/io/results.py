@@ -1,0 +1,706 @@
+"""The HDF5 results file: the one module that knows its layout (see CONTRACTS.md, "HDF5 results").
+
+Layout (``format = "horseleg-results"``, ``format_version = 1``)::
+
+    /                       attrs: format, format_version, software_version, created, command, [extra]
+    /input/mechanism        scalar UTF-8 string: the mechanism YAML verbatim; attr sha256 (hex, UTF-8 bytes)
+    /runs/<NNNN_label>/     attrs: analysis, status, dt, t_end, driver values, overrides, integrator, ...
+        time, bodies/<b>/q, points/<p>/position, drivers/<d>/effort, joints/<j>/reaction, energy/..., ...
+    /sweep/                 attr columns (column order); one 1-D dataset per column
+
+Conventions, all private to this module:
+
+- Every dataset given a unit gets a ``unit`` string attribute; a unit of ``None`` means no attribute.
+- Datasets with more than ``CHUNK_MIN_ROWS`` rows are chunked along axis 0 (time), at most
+  ``CHUNK_ROWS`` rows per chunk, with the shuffle filter and gzip (deflate) level 4. gzip rather than
+  lzf because every HDF5 build (h5dump, MATLAB, netCDF, HDF5 C/Fortran) reads deflate, while lzf
+  exists only where h5py is installed. Measured on 4001x3 float64 trajectories: gzip-4 ~2.0 ms and
+  lzf ~1.0 ms per dataset, similar sizes (~75 % of raw with shuffle; simulation doubles have noisy
+  mantissas). The level barely matters (gzip-1 is ~7 % faster than gzip-4).
+  A sweep of 100 runs x 95 datasets x 4001 samples (717 MB raw) writes in ~17 s with gzip-4
+  (~170 ms/run; lzf ~10 s, uncompressed ~2.7 s): compression dominates, and the h5py cost per dataset
+  (~0.2 ms, ~20 ms/run) does not.
+- Attribute values: ``str``, ``int``, ``float``, ``bool``, numpy scalars and numeric numpy arrays are
+  stored natively. ``None`` is *skipped* (the attribute is absent, and reads back as absent). ``dict``,
+  ``list`` and ``tuple`` values are stored as JSON strings; their names are recorded in the hidden
+  ``_json_attrs`` attribute, so that reading decodes them back to Python objects.
+- A run's ``overrides`` dict is stored as the JSON attribute ``overrides`` and, in addition, one attribute
+  ``override.<key>`` per entry (so ``h5dump``/``h5ls`` users see them without parsing JSON).
+- Strings in datasets (e.g. the sweep table's ``run`` and ``status`` columns) are variable-length UTF-8;
+  they read back as numpy ``str`` arrays.
+- Run groups are named ``NNNN_<label>`` (at least four digits). Readers order them by the integer
+  prefix, which equals plain sorted order below 10 000 runs.
+- A writer works on ``.<name>.tmp-<pid>`` next to the target and renames it on success; on any
+  exception (``KeyboardInterrupt`` included) the temporary file is deleted. Without ``force`` the final
+  step is a hard link, which refuses atomically if the target appeared in the meantime.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import functools
+import hashlib
+import json
+import os
+import re
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from horseleg_cli.errors import InputFileError, OutputExistsError, ResultsFileError
+
+__all__ = [
+    "FORMAT",
+    "FORMAT_VERSION",
+    "RunRecord",
+    "run_name",
+    "check_writable",
+    "ResultsWriter",
+    "write_results",
+    "ResultsFile",
+]
+
+FORMAT = "horseleg-results"
+FORMAT_VERSION = 1
+
+CHUNK_ROWS = 4096  # rows (samples along time) per chunk, at most
+CHUNK_MIN_ROWS = 8  # datasets with at most this many rows are stored contiguous and uncompressed
+COMPRESSION = "gzip"
+COMPRESSION_OPTS = 4
+
+_JSON_ATTRS = "_json_attrs"  # hidden attribute: names of the attributes stored as JSON
+_RESERVED_ROOT = ("format", "format_version")
+_RUN_NAME_RE = re.compile(r"^\d{4,}(_|$)")
+_STR_DTYPE = h5py.string_dtype("utf-8")
+
+
+@dataclass
+class RunRecord:
+    """One run, as handed to `ResultsWriter.add_run`.
+
+    ``datasets`` maps a path relative to the run group (``"time"``, ``"bodies/crank/q"``,
+    ``"points/foot/position"``, ...) to ``(array, unit)``, the unit being a string or ``None``.
+    ``attrs`` must hold at least ``analysis`` and ``status``.
+    """
+
+    name: str
+    attrs: dict[str, Any] = field(default_factory=dict)
+    datasets: dict[str, tuple[np.ndarray, str | None]] = field(default_factory=dict)
+
+
+def run_name(index: int, label: str) -> str:
+    """``run_name(0, "L3=min") == "0000_L3=min"``. '/' (an HDF5 path separator) becomes '_'."""
+    if isinstance(index, bool) or not isinstance(index, int | np.integer) or index < 0:
+        raise ValueError(f"run index must be a non-negative integer, not {index!r}")
+    label = str(label).replace("/", "_").replace("\x00", "")
+    return f"{int(index):04d}_{label}" if label else f"{int(index):04d}"
+
+
+# --------------------------------------------------------------------------------------------------
+# attribute and dataset encoding
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"cannot store {type(o).__name__} value {o!r} in a results attribute")
+
+
+def _encode_attr(name: str, value: Any) -> tuple[Any, bool] | None:
+    """(value to store, stored-as-JSON) or None to skip."""
+    if value is None:
+        return None
+    if isinstance(value, bool | np.bool_):
+        return np.bool_(value), False
+    if isinstance(value, str):
+        return value, False
+    if isinstance(value, np.str_ | Path):
+        return str(value), False
+    if isinstance(value, int | float | np.integer | np.floating):
+        return value, False
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind in "UO":
+            return np.array([str(v) for v in value.ravel()], dtype=_STR_DTYPE).reshape(value.shape), False
+        if value.dtype.kind in "biuf":
+            return value, False
+    if isinstance(value, Mapping | list | tuple):
+        return json.dumps(value, default=_json_default), True
+    raise TypeError(f"attribute {name!r}: cannot store a value of type {type(value).__name__} ({value!r})")
+
+
+def _write_attrs(obj: h5py.HLObject, attrs: Mapping[str, Any]) -> None:
+    json_names = set(json.loads(obj.attrs[_JSON_ATTRS])) if _JSON_ATTRS in obj.attrs else set()
+    for key, value in attrs.items():
+        if not isinstance(key, str) or not key or key == _JSON_ATTRS:
+            raise ValueError(f"invalid attribute name {key!r}")
+        enc = _encode_attr(key, value)
+        if enc is None:
+            if key in obj.attrs:
+                del obj.attrs[key]
+            json_names.discard(key)
+            continue
+        stored, is_json = enc
+        obj.attrs[key] = stored
+        if is_json:
+            json_names.add(key)
+        else:
+            json_names.discard(key)
+    if json_names:
+        obj.attrs[_JSON_ATTRS] = json.dumps(sorted(json_names))
+    elif _JSON_ATTRS in obj.attrs:
+        del obj.attrs[_JSON_ATTRS]
+
+
+def _decode_value(value: Any) -> Any:
+    if isinstance(value, bytes):
+        return value.decode("utf-8", errors="replace")
+    if isinstance(value, np.generic):
+        value = value.item()
+        return value.decode("utf-8", errors="replace") if isinstance(value, bytes) else value
+    if isinstance(value, np.ndarray) and value.dtype.kind in "OS":
+        return np.array([_decode_value(v) for v in value.ravel()], dtype=str).reshape(value.shape)
+    return value
+
+
+def _read_attrs(obj: h5py.HLObject) -> dict[str, Any]:
+    raw = dict(obj.attrs.items())
+    json_names = set(json.loads(raw.pop(_JSON_ATTRS))) if _JSON_ATTRS in raw else set()
+    out: dict[str, Any] = {}
+    for key, value in raw.items():
+        value = _decode_value(value)
+        if key in json_names and isinstance(value, str):
+            value = json.loads(value)
+        out[key] = value
+    return out
+
+
+def _as_storable_array(relpath: str, data: Any) -> np.ndarray:
+    arr = np.asarray(data)
+    if arr.dtype.kind in "UO":
+        try:
+            items = [v if isinstance(v, str) else v.decode("utf-8") for v in arr.ravel()]
+        except AttributeError:
+            raise TypeError(f"dataset {relpath!r}: an object array must hold only strings") from None
+        return np.array(items, dtype=_STR_DTYPE).reshape(arr.shape)
+    if arr.dtype.kind not in "biufcS":
+        raise TypeError(f"dataset {relpath!r}: cannot store dtype {arr.dtype}")
+    return arr
+
+
+def _create_dataset(parent: h5py.Group, name: str, arr: np.ndarray, unit: str | None) -> h5py.Dataset:
+    kwargs: dict[str, Any] = {}
+    numeric = arr.dtype.kind in "biufc"
+    if numeric and arr.ndim >= 1 and arr.shape[0] > CHUNK_MIN_ROWS and 0 not in arr.shape:
+        kwargs = dict(chunks=(min(arr.shape[0], CHUNK_ROWS), *arr.shape[1:]), compression=COMPRESSION,
+                      compression_opts=COMPRESSION_OPTS, shuffle=True)
+    ds = parent.create_dataset(name, data=arr, **kwargs)
+    if unit is not None:
+        if not isinstance(unit, str):
+            raise TypeError(f"dataset {name!r}: unit must be a string or None, not {unit!r}")
+        ds.attrs["unit"] = unit
+    return ds
+
+
+def _split_relpath(relpath: str) -> list[str]:
+    parts = relpath.split("/") if isinstance(relpath, str) else []
+    if not parts or any(p in ("", ".", "..") or "\x00" in p for p in parts):
+        raise ValueError(f"invalid dataset path {relpath!r} (want e.g. 'bodies/crank/q')")
+    return parts
+
+
+def _escape_column(name: str) -> str:
+    esc = name.replace("%", "%25").replace("/", "%2F")
+    return "%2E" if esc == "." else esc
+
+
+# --------------------------------------------------------------------------------------------------
+# writing
+
+
+def check_writable(path: str | os.PathLike, force: bool = False) -> Path:
+    """Raise before any computation if ``path`` cannot be written. Returns it as a Path.
+
+    OutputExistsError: it exists (and ``force`` is off), or it is a directory.
+    ResultsFileError: its directory is missing or not writable.
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise OutputExistsError(f"{p}: is a directory; give a file name for the results")
+    if (p.exists() or p.is_symlink()) and not force:
+        raise OutputExistsError(f"{p}: already exists; pass --force to overwrite it")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise ResultsFileError(f"{p}: cannot write results: directory {parent} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ResultsFileError(f"{p}: cannot write results: directory {parent} is not writable")
+    return p
+
+
+class ResultsWriter:
+    """Streams runs into a results file. Use as a context manager::
+
+        with ResultsWriter(out, mechanism_text=text, command=cmd, software_version=v, force=f) as w:
+            for rec in records:
+                w.add_run(rec)
+            w.set_sweep_table(columns)
+
+    The target appears only when the ``with`` block ends without an exception.
+    """
+
+    def __init__(self, path: str | os.PathLike, *, mechanism_text: str, command: str,
+                 software_version: str, force: bool = False):
+        self.path = check_writable(path, force)
+        if not isinstance(mechanism_text, str):
+            raise TypeError("mechanism_text must be the YAML text (str)")
+        if "\x00" in mechanism_text:
+            raise ValueError("mechanism_text contains a NUL character")
+        self.mechanism_text = mechanism_text
+        self.command = str(command)
+        self.software_version = str(software_version)
+        self.force = force
+        self.tmp_path: Path | None = None
+        self._file: h5py.File | None = None
+        self._runs: h5py.Group | None = None
+        self._names: set[str] = set()
+        self._closed = False
+
+    # -- life cycle ------------------------------------------------------------------------------
+
+    def open(self) -> ResultsWriter:
+        if self._file is not None or self._closed:
+            raise RuntimeError("ResultsWriter can be opened only once")
+        base = f".{self.path.name}.tmp-{os.getpid()}"
+        tmp = self.path.with_name(base)
+        k = 0
+        while tmp.exists() or tmp.is_symlink():
+            k += 1
+            tmp = self.path.with_name(f"{base}-{k}")
+        try:
+            self._file = h5py.File(tmp, "x")
+            self.tmp_path = tmp
+            f = self._file
+            f.attrs["format"] = FORMAT
+            f.attrs["format_version"] = np.int64(FORMAT_VERSION)
+            f.attrs["software_version"] = self.software_version
+            f.attrs["created"] = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+            f.attrs["command"] = self.command
+            mech = f.create_group("input").create_dataset("mechanism", data=self.mechanism_text,
+                                                          dtype=_STR_DTYPE)
+            mech.attrs["sha256"] = hashlib.sha256(self.mechanism_text.encode("utf-8")).hexdigest()
+            self._runs = f.create_group("runs", track_order=True)
+        except BaseException as exc:
+            self.abort()
+            if isinstance(exc, OSError):
+                raise ResultsFileError(f"{self.path}: cannot create results file: {exc}") from exc
+            raise
+        return self
+
+    def close(self) -> None:
+        """Finish the file and move it to its target name."""
+        if self._closed:
+            return
+        if self._file is None:
+            self.open()
+        assert self._file is not None and self.tmp_path is not None
+        try:
+            self._file.close()
+            self._file = None
+            if self.force:
+                os.replace(self.tmp_path, self.path)
+            else:
+                self._link_no_overwrite()
+        except BaseException as exc:
+            self.abort()
+            if isinstance(exc, FileExistsError):
+                msg = f"{self.path}: already exists; pass --force to overwrite it"
+                raise OutputExistsError(msg) from None
+            if isinstance(exc, OSError):
+                raise ResultsFileError(f"{self.path}: cannot write results file: {exc}") from exc
+            raise
+        self.tmp_path = None
+        self._closed = True
+
+    def _link_no_overwrite(self) -> None:
+        assert self.tmp_path is not None
+        try:
+            os.link(self.tmp_path, self.path)  # atomic; FileExistsError if the target appeared meanwhile
+        except FileExistsError:
+            raise
+        except OSError:  # no hard links here (some network / FAT file systems)
+            if self.path.exists() or self.path.is_symlink():
+                raise FileExistsError(str(self.path)) from None
+            os.replace(self.tmp_path, self.path)
+            return
+        os.unlink(self.tmp_path)
+
+    def abort(self) -> None:
+        """Close and delete the temporary file; the target is left as it was."""
+        try:
+            if self._file is not None:
+                try:
+                    self._file.close()
+                except Exception:
+                    pass
+        finally:
+            self._file = None
+            if self.tmp_path is not None:
+                try:
+                    self.tmp_path.unlink(missing_ok=True)
+                except OSError:
+                    pass
+            self.tmp_path = None
+            self._closed = True
+
+    def __enter__(self) -> ResultsWriter:
+        return self.open()
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+        return False
+
+    # -- content ---------------------------------------------------------------------------------
+
+    def _require_open(self) -> h5py.File:
+        if self._file is None:
+            raise RuntimeError("ResultsWriter is not open (use it as a context manager)")
+        return self._file
+
+    def add_run(self, record: RunRecord) -> None:
+        """Write one run (its group, attributes and datasets) now; nothing is kept in memory."""
+        self._require_open()
+        assert self._runs is not None
+        name = record.name
+        if not isinstance(name, str) or not _RUN_NAME_RE.match(name) or "/" in name or "\x00" in name:
+            raise ValueError(f"run name {name!r} must look like 'NNNN_label' (see run_name())")
+        if name in self._names:
+            raise ValueError(f"duplicate run name {name!r}")
+        missing = [k for k in ("analysis", "status") if record.attrs.get(k) is None]
+        if missing:
+            raise ValueError(f"run {name!r}: missing required attribute(s) {', '.join(missing)}")
+        attrs = dict(record.attrs)
+        overrides = attrs.get("overrides")
+        if isinstance(overrides, Mapping):
+            for key, value in overrides.items():
+                attrs[f"override.{key}"] = value
+        # validate everything before the group exists, so that a bad record leaves no trace
+        for key, value in attrs.items():
+            _encode_attr(key, value)
+        prepared = []
+        for relpath, entry in record.datasets.items():
+            data, unit = entry if isinstance(entry, tuple) else (entry, None)
+            if unit is not None and not isinstance(unit, str):
+                raise TypeError(f"run {name!r}, dataset {relpath!r}: unit must be a string or None")
+            prepared.append((_split_relpath(relpath), _as_storable_array(relpath, data), unit))
+
+        leaves = {tuple(parts) for parts, _, _ in prepared}
+        for parts, _, _ in prepared:
+            for i in range(1, len(parts)):
+                if tuple(parts[:i]) in leaves:
+                    raise ValueError(f"run {name!r}: {'/'.join(parts[:i])!r} is both a dataset and a group")
+
+        group = self._runs.create_group(name, track_order=True)
+        self._names.add(name)
+        _write_attrs(group, attrs)
+        groups: dict[tuple[str, ...], h5py.Group] = {(): group}
+        for parts, arr, unit in prepared:
+            parent = group
+            for i, part in enumerate(parts[:-1]):
+                key = tuple(parts[: i + 1])
+                sub = groups.get(key)
+                if sub is None:
+                    sub = groups[key] = parent.create_group(part, track_order=True)
+                parent = sub
+            _create_dataset(parent, parts[-1], arr, unit)
+
+    def set_sweep_table(self, columns: Mapping[str, Any],
+                        units: Mapping[str, str | None] | None = None) -> None:
+        """Write ``/sweep``: one 1-D dataset per column (all of one length), in the given order.
+
+        Strings are stored as variable-length UTF-8. ``units`` optionally gives a unit per column.
+        Calling it again replaces the table.
+        """
+        f = self._require_open()
+        units = dict(units or {})
+        arrays: dict[str, np.ndarray] = {}
+        length = None
+        for name, values in columns.items():
+            if not isinstance(name, str) or not name:
+                raise ValueError(f"invalid sweep column name {name!r}")
+            arr = _as_storable_array(f"sweep/{name}", values)
+            if arr.ndim != 1:
+                raise ValueError(f"sweep column {name!r} must be 1-D, not shape {arr.shape}")
+            if length is None:
+                length = arr.shape[0]
+            elif arr.shape[0] != length:
+                raise ValueError(f"sweep column {name!r} has {arr.shape[0]} rows, the others {length}")
+            arrays[name] = arr
+        unknown = set(units) - set(arrays)
+        if unknown:
+            raise ValueError(f"units given for unknown sweep columns: {sorted(unknown)}")
+        if "sweep" in f:
+            del f["sweep"]
+        group = f.create_group("sweep", track_order=True)
+        group.attrs["columns"] = np.array(list(arrays), dtype=_STR_DTYPE)
+        for name, arr in arrays.items():
+            _create_dataset(group, _escape_column(name), arr, units.get(name))
+
+    def set_root_attrs(self, **extra: Any) -> None:
+        """Add root attributes (same value rules as run attributes). ``format*`` cannot be changed."""
+        f = self._require_open()
+        bad = [k for k in extra if k in _RESERVED_ROOT]
+        if bad:
+            raise ValueError(f"root attribute(s) {', '.join(bad)} are reserved")
+        _write_attrs(f, extra)
+
+
+def write_results(path: str | os.PathLike, *, mechanism_text: str, command: str, software_version: str,
+                  runs: Iterable[RunRecord], sweep: Mapping[str, Any] | None = None,
+                  force: bool = False) -> None:
+    """Write a whole results file in one call."""
+    with ResultsWriter(path, mechanism_text=mechanism_text, command=command,
+                       software_version=software_version, force=force) as w:
+        for rec in runs:
+            w.add_run(rec)
+        if sweep is not None:
+            w.set_sweep_table(sweep)
+
+
+# --------------------------------------------------------------------------------------------------
+# reading
+
+
+def _wrap_read(method):
+    """Turn low-level h5py failures (a damaged file) into ResultsFileError naming the file."""
+
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        try:
+            return method(self, *args, **kwargs)
+        except ResultsFileError:
+            raise
+        except (OSError, KeyError, RuntimeError, ValueError) as exc:
+            raise ResultsFileError(f"{self.path}: cannot read {method.__name__}: {exc}") from exc
+
+    return wrapper
+
+
+class ResultsFile:
+    """A results file opened read-only. Use as a context manager, or call `close()`.
+
+    Runs may be named (``"0000_theo_jansen"``) or given by their position in `run_names` (an int).
+    Every problem with the file's content raises ResultsFileError naming the file.
+    """
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = Path(path)
+        p = self.path
+        if not p.exists():
+            raise InputFileError(f"{p}: no such file")
+        if p.is_dir():
+            raise InputFileError(f"{p}: is a directory, not a results file")
+        if not os.access(p, os.R_OK):
+            raise InputFileError(f"{p}: permission denied")
+        try:
+            is_hdf5 = h5py.is_hdf5(p)
+        except OSError as exc:
+            raise InputFileError(f"{p}: cannot read: {exc}") from exc
+        if not is_hdf5:
+            raise ResultsFileError(f"{p}: not an HDF5 file (expected a horseleg results file)")
+        try:
+            self._f = h5py.File(p, "r")
+        except OSError as exc:
+            raise ResultsFileError(f"{p}: cannot open HDF5 file (damaged or truncated?): {exc}") from exc
+        try:
+            self.attrs: dict[str, Any] = _read_attrs(self._f)
+            self._check_format()
+        except ResultsFileError:
+            self._f.close()
+            raise
+        except Exception as exc:
+            self._f.close()
+            raise ResultsFileError(f"{p}: cannot read the file's attributes: {exc}") from exc
+
+    def _check_format(self) -> None:
+        fmt = self.attrs.get("format")
+        if fmt != FORMAT:
+            what = "no 'format' attribute" if fmt is None else f"format {fmt!r}"
+            raise ResultsFileError(f"{self.path}: not a horseleg results file ({what}; expected {FORMAT!r})")
+        ver = self.attrs.get("format_version")
+        if isinstance(ver, bool) or not isinstance(ver, int):
+            raise ResultsFileError(f"{self.path}: missing or invalid format_version ({ver!r})")
+        if ver > FORMAT_VERSION:
+            raise ResultsFileError(
+                f"{self.path}: format_version {ver} is newer than this horseleg reads "
+                f"({FORMAT_VERSION}); upgrade horseleg to read it")
+        if ver < 1:
+            raise ResultsFileError(f"{self.path}: unknown format_version {ver}")
+
+    # -- life cycle --------------------------------------------------------------------------------
+
+    def close(self) -> None:
+        self._f.close()
+
+    def __enter__(self) -> ResultsFile:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        self.close()
+        return False
+
+    def _err(self, msg: str) -> ResultsFileError:
+        return ResultsFileError(f"{self.path}: {msg}")
+
+    # -- file level --------------------------------------------------------------------------------
+
+    def _mechanism_ds(self) -> h5py.Dataset:
+        ds = self._f.get("input/mechanism")
+        if not isinstance(ds, h5py.Dataset):
+            raise self._err("no /input/mechanism in the file")
+        return ds
+
+    @property
+    @_wrap_read
+    def mechanism_text(self) -> str:
+        """The mechanism YAML, verbatim; ResultsFileError if it does not match its sha256."""
+        ds = self._mechanism_ds()
+        try:
+            text = ds.asstr()[()]
+        except (OSError, TypeError, ValueError) as exc:
+            raise self._err(f"cannot read /input/mechanism: {exc}") from exc
+        want = _decode_value(ds.attrs.get("sha256"))
+        if want is not None and hashlib.sha256(text.encode("utf-8")).hexdigest() != want:
+            raise self._err("/input/mechanism does not match its sha256 (the file was altered)")
+        return text
+
+    @property
+    @_wrap_read
+    def mechanism_sha256(self) -> str | None:
+        return _decode_value(self._mechanism_ds().attrs.get("sha256"))
+
+    @property
+    @_wrap_read
+    def run_names(self) -> list[str]:
+        runs = self._f.get("runs")
+        if not isinstance(runs, h5py.Group):
+            return []
+
+        def key(n: str) -> tuple[int, str]:
+            m = re.match(r"^(\d+)", n)
+            return (int(m.group(1)) if m else -1, n)
+
+        return sorted(runs.keys(), key=key)
+
+    def _run(self, run: str | int) -> h5py.Group:
+        if isinstance(run, int | np.integer) and not isinstance(run, bool):
+            names = self.run_names
+            if not -len(names) <= run < len(names):
+                raise self._err(f"no run number {run} (the file has {len(names)} runs)")
+            run = names[run]
+        g = self._f.get(f"runs/{run}") if isinstance(run, str) and run and "/" not in run else None
+        if not isinstance(g, h5py.Group):
+            names = self.run_names
+            listed = ", ".join(names[:5]) + (", ..." if len(names) > 5 else "")
+            raise self._err(f"no run {run!r} (runs: {listed or 'none'})")
+        return g
+
+    # -- runs ------------------------------------------------------------------------------------
+
+    @_wrap_read
+    def run_attrs(self, run: str | int) -> dict[str, Any]:
+        return _read_attrs(self._run(run))
+
+    def _dataset(self, run: str | int, relpath: str) -> h5py.Dataset:
+        g = self._run(run)
+        obj = g.get(relpath) if isinstance(relpath, str) and relpath and not relpath.startswith("/") else None
+        if not isinstance(obj, h5py.Dataset):
+            raise self._err(f"run {g.name.rsplit('/', 1)[-1]!r} has no dataset {relpath!r}")
+        return obj
+
+    @_wrap_read
+    def has(self, run: str | int, relpath: str) -> bool:
+        try:
+            self._dataset(run, relpath)
+        except ResultsFileError:
+            return False
+        return True
+
+    @_wrap_read
+    def dataset(self, run: str | int, relpath: str) -> np.ndarray:
+        ds = self._dataset(run, relpath)
+        try:
+            if ds.dtype.kind == "O" or h5py.check_string_dtype(ds.dtype) is not None:
+                return np.asarray(ds.asstr()[()], dtype=str)
+            return np.asarray(ds[()])
+        except OSError as exc:
+            raise self._err(f"cannot read {ds.name}: {exc}") from exc
+
+    @_wrap_read
+    def unit(self, run: str | int, relpath: str) -> str | None:
+        return _decode_value(self._dataset(run, relpath).attrs.get("unit"))
+
+    @_wrap_read
+    def list_datasets(self, run: str | int) -> list[tuple[str, tuple[int, ...], np.dtype, str | None]]:
+        """``(relpath, shape, dtype, unit)`` for every dataset of the run, in the order written."""
+        out: list[tuple[str, tuple[int, ...], np.dtype, str | None]] = []
+
+        def walk(group: h5py.Group, prefix: str) -> None:
+            for name in group:
+                obj = group[name]
+                path = f"{prefix}{name}"
+                if isinstance(obj, h5py.Group):
+                    walk(obj, path + "/")
+                elif isinstance(obj, h5py.Dataset):
+                    out.append((path, obj.shape, obj.dtype, _decode_value(obj.attrs.get("unit"))))
+
+        walk(self._run(run), "")
+        return out
+
+    # -- sweep -----------------------------------------------------------------------------------
+
+    def _sweep_columns(self) -> tuple[h5py.Group, list[str]] | None:
+        g = self._f.get("sweep")
+        if not isinstance(g, h5py.Group):
+            return None
+        cols = g.attrs.get("columns")
+        if cols is None:
+            raise self._err("/sweep has no 'columns' attribute")
+        names = [str(c) for c in np.atleast_1d(_decode_value(cols))]
+        for n in names:
+            if not isinstance(g.get(_escape_column(n)), h5py.Dataset):
+                raise self._err(f"/sweep lists column {n!r} but has no such dataset")
+        return g, names
+
+    @_wrap_read
+    def sweep_table(self) -> dict[str, np.ndarray] | None:
+        """The sweep table's columns in order, or None if the file has no table."""
+        found = self._sweep_columns()
+        if found is None:
+            return None
+        g, names = found
+        out: dict[str, np.ndarray] = {}
+        for n in names:
+            ds = g[_escape_column(n)]
+            if h5py.check_string_dtype(ds.dtype) is not None:
+                out[n] = np.asarray(ds.asstr()[()], dtype=str)
+            else:
+                out[n] = np.asarray(ds[()])
+        return out
+
+    @_wrap_read
+    def sweep_units(self) -> dict[str, str | None] | None:
+        found = self._sweep_columns()
+        if found is None:
+            return None
+        g, names = found
+        return {n: _decode_value(g[_escape_column(n)].attrs.get("unit")) for n in names}

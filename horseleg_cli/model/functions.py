@@ -1,0 +1,69 @@
+"""Driver functions f(t) with their first and second derivatives, evaluated for all drivers at once.
+
+Constant, linear and harmonic kinds are all f = a + b t + c sin(w t + p), so one vectorised formula
+serves them; tables are C2 cubic splines (scipy), evaluated per table driver.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+
+@dataclass(frozen=True)
+class DriverFunctions:
+    """f(t) for `n` drivers. Rows of `abc`: a, b, c, w, p per driver (SI). `tables` maps a driver
+    index to its spline (which then replaces the closed form)."""
+
+    abcwp: np.ndarray  # (n, 5)
+    tables: tuple[tuple[int, CubicSpline, float | None], ...] = ()
+
+    @property
+    def count(self) -> int:
+        return self.abcwp.shape[0]
+
+    def evaluate(self, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """f, f', f'' of shape (len(t), n) for times t (s)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))[:, None]
+        a, b, c, w, p = (self.abcwp[:, k] for k in range(5))
+        arg = w * t + p
+        sin, cos = np.sin(arg), np.cos(arg)
+        f = a + b * t + c * sin
+        fd = b + c * w * cos + 0.0 * t
+        fdd = -c * w * w * sin
+        for index, spline, period in self.tables:
+            tt = t[:, 0]
+            if period is not None:
+                t0 = spline.x[0]
+                tt = t0 + np.mod(tt - t0, period)
+            f[:, index] = spline(tt)
+            fd[:, index] = spline(tt, 1)
+            fdd[:, index] = spline(tt, 2)
+        return f, fd, fdd
+
+    def with_constant(self, index: int, value: float) -> DriverFunctions:
+        """The same functions with driver `index` held at `value` (a sweep level)."""
+        abcwp = self.abcwp.copy()
+        abcwp[index] = (value, 0.0, 0.0, 0.0, 0.0)
+        return DriverFunctions(abcwp, tuple(t for t in self.tables if t[0] != index))
+
+    def with_offset(self, index: int, shift: float) -> DriverFunctions:
+        """Driver `index` shifted by a constant: used to continue from the assembly pose."""
+        abcwp = self.abcwp.copy()
+        abcwp[index, 0] += shift
+        return DriverFunctions(abcwp, self.tables)
+
+
+def make_spline(points: list[tuple[float, float]], scale: float, periodic: bool) -> tuple[CubicSpline, float | None]:
+    t = np.array([p[0] for p in points], dtype=float)
+    v = np.array([p[1] for p in points], dtype=float) * scale
+    if np.any(np.diff(t) <= 0):
+        raise ValueError("table times must increase strictly")
+    if periodic:
+        if not np.isclose(v[0], v[-1], rtol=0, atol=1e-12 * max(1.0, float(np.max(np.abs(v))))):
+            raise ValueError("a periodic table must end with its first value")
+        v[-1] = v[0]
+        return CubicSpline(t, v, bc_type="periodic"), float(t[-1] - t[0])
+    return CubicSpline(t, v, bc_type="not-a-knot"), None

@@ -1,0 +1,242 @@
+"""One run, from a loaded spec to a results record: the work shared by `simulate`, `sweep` and the
+Dask workers. It never prints and never touches files (the CLI writes the record).
+
+A run is described by `RunRequest` (picklable, so a worker process can take it) and produces a
+`RunOutcome`: the HDF5 record (`io.results.RunRecord`), the trajectory, and the status.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from horseleg_cli.core import constraints as C
+from horseleg_cli.core import dynamics as D
+from horseleg_cli.core import kinematics as K
+from horseleg_cli.core.data import Trajectory
+from horseleg_cli.errors import HorselegError, NumericalError, RunInterrupted, SpecError
+from horseleg_cli.io.results import RunRecord, run_name
+from horseleg_cli.model.compile import Model, compile_model
+from horseleg_cli.spec.load import LoadedSpec, Override, parse_spec
+
+ANALYSES = ("kinematic", "inverse", "dynamic")
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """Command-line choices; None means the file's default."""
+
+    analysis: str | None = None
+    t_end: float | None = None
+    dt: float | None = None
+    integrator: str | None = None
+    alpha: float | None = None
+    beta: float | None = None
+    rtol: float | None = None
+    atol: float | None = None
+    linear_solver: str = "auto"
+
+    def given(self) -> dict[str, Any]:
+        """The options the user set, for the run's attributes."""
+        return {k: v for k, v in dataclasses.asdict(self).items() if v is not None and not (k == "linear_solver" and v == "auto")}
+
+
+@dataclass(frozen=True)
+class RunRequest:
+    """Everything a worker needs: the mechanism text (not a path), overrides, driver settings."""
+
+    text: str
+    file: str
+    index: int
+    label: str
+    options: RunOptions = RunOptions()
+    overrides: tuple[Override, ...] = ()
+    drivers: tuple[tuple[str, str], ...] = ()  # (driver name, level name or number in file units)
+
+
+@dataclass
+class RunOutcome:
+    record: RunRecord
+    trajectory: Trajectory
+    model: Model
+    status: str
+    message: str = ""
+    details: list[str] = field(default_factory=list)
+    exit_code: int = 0
+
+
+def period_of(model: Model, functions) -> float | None:
+    """T = 2 pi / |rate| of the first rotational driver, read from its function at t = 0."""
+    for d in model.drivers:
+        if d.kind == "rotational":
+            rate = abs(float(functions.evaluate(0.0)[1][0, d.column]))
+            return 2 * math.pi / rate if rate > 0 else None
+    return None
+
+
+def resolve_drivers(model: Model, loaded: LoadedSpec, settings: tuple[tuple[str, str], ...]):
+    """Apply `--driver NAME=VALUE` settings: a level name or a number in the file's units.
+    Returns (functions, attrs)."""
+    functions = model.functions
+    attrs: dict[str, Any] = {}
+    names = [d.name for d in model.drivers]
+    for name, value in settings:
+        if name not in names:
+            from horseleg_cli.spec.load import suggest
+
+            raise SpecError("--driver", [("", f"no driver named '{name}'{suggest(name, names)}; drivers: "
+                                          f"{', '.join(names) or 'none'}")])
+        d = model.driver(name)
+        scale = model.units.angle if d.kind == "rotational" else model.units.length
+        if value in d.levels:
+            si, level = d.levels[value], value
+        else:
+            try:
+                si, level = float(value) * scale, None
+            except ValueError:
+                allowed = ", ".join(d.levels) if d.levels else "none declared"
+                raise SpecError("--driver", [("", f"driver '{name}': '{value}' is neither a number nor a level "
+                                              f"(levels: {allowed})")]) from None
+        functions = functions.with_constant(d.column, si)
+        attrs[name] = si
+        attrs[f"{name}_level"] = level if level is not None else ""
+    for d in model.drivers:  # every driver held at a declared level says which
+        if d.name not in attrs and d.default_level is not None:
+            attrs[d.name] = d.levels[d.default_level]
+            attrs[f"{d.name}_level"] = d.default_level
+    return functions, attrs
+
+
+def execute(request: RunRequest, progress: Callable[[int, int], None] | None = None) -> RunOutcome:
+    """Run one request. Numerical failures come back as an outcome with a status (and the samples
+    computed before the failure); spec and model errors raise."""
+    loaded = parse_spec(request.text, request.file, request.overrides)
+    model = compile_model(loaded)
+    functions, driver_attrs = resolve_drivers(model, loaded, request.drivers)
+    opts = request.options
+    a = model.analysis
+    analysis = opts.analysis or a.type
+    if analysis not in ANALYSES:
+        raise SpecError("--analysis", [("", f"unknown analysis '{analysis}' (allowed: {', '.join(ANALYSES)})")])
+    period = period_of(model, functions)
+    t_end = opts.t_end or a.t_end or period or 1.0
+    dt = opts.dt or a.dt
+    times = K.time_grid(t_end, dt)
+    settings = D.DynamicSettings(
+        integrator=opts.integrator or a.integrator,
+        alpha=a.alpha if opts.alpha is None else opts.alpha,
+        beta=(a.beta if opts.alpha is None else None) if opts.beta is None else opts.beta,
+        rtol=opts.rtol or a.rtol, atol=opts.atol or a.atol, linear_solver=opts.linear_solver,
+    )
+    gravity = a.gravity
+    status, message, details, code = "ok", "", [], 0
+    try:
+        if analysis == "dynamic":
+            q0 = K.initial_position(model, functions, float(times[0]))
+            qd0 = D.project_velocities(model, q0, model.qd_init, functions, float(times[0]))
+            traj = D.forward_dynamics(model, times, q0, qd0, gravity, settings, functions, progress)
+        else:
+            traj = K.solve_kinematics(model, times, functions, progress=progress)
+    except (NumericalError, RunInterrupted) as exc:
+        traj = exc.partial if exc.partial is not None else _empty(model)
+        status, message, details = exc.status, exc.message, list(exc.details)
+        code = int(exc.exit_code)
+    if analysis == "inverse" and len(traj):
+        traj.lam = D.inverse_dynamics(model, traj, gravity)
+    attrs: dict[str, Any] = {
+        "analysis": analysis, "status": status, "dt": dt, "t_end": t_end, "mechanism": model.name,
+        "samples": len(traj), "message": message,
+        "period": period if period is not None else float("nan"),
+        "end_effector": model.end_effector or "", "reference_point": model.reference_point or "",
+        "total_mass": model.total_mass, "mobility": model.mobility,
+    }
+    if analysis == "dynamic":
+        attrs.update(integrator=settings.integrator, alpha=settings.alpha, beta=settings.beta_value)
+        if settings.integrator not in D.FIXED_STEP:
+            attrs.update(rtol=settings.rtol, atol=settings.atol)
+    attrs.update(driver_attrs)
+    attrs.update({f"option.{k}": v for k, v in opts.given().items()})
+    if request.overrides:
+        attrs["overrides"] = {o.path: o.value for o in request.overrides}
+    record = RunRecord(run_name(request.index, request.label), attrs, datasets(model, traj, gravity))
+    return RunOutcome(record, traj, model, status, message, details, code)
+
+
+def _empty(model: Model) -> Trajectory:
+    n, nd = model.n_coords, model.functions.count
+    z = np.zeros((0, n))
+    return Trajectory(np.zeros(0), z, z, z, np.zeros((0, nd)), np.zeros((0, nd)), np.zeros((0, nd)))
+
+
+# ---------------------------------------------------------------------------------- datasets
+Q_UNITS = "m, m, rad"
+
+
+def datasets(model: Model, traj: Trajectory, gravity) -> dict[str, tuple[np.ndarray, str | None]]:
+    """The /runs/<run>/ datasets of CONTRACTS.md for a trajectory."""
+    out: dict[str, tuple[np.ndarray, str | None]] = {"time": (traj.time, "s")}
+    N, nb = len(traj), model.n_bodies
+    q3 = traj.q.reshape(N, nb, 3)
+    qd3 = traj.qd.reshape(N, nb, 3)
+    qdd3 = traj.qdd.reshape(N, nb, 3)
+    for i, b in enumerate(model.body_names):
+        out[f"bodies/{b}/q"] = (q3[:, i], "m, m, rad")
+        out[f"bodies/{b}/qd"] = (qd3[:, i], "m/s, m/s, rad/s")
+        out[f"bodies/{b}/qdd"] = (qdd3[:, i], "m/s^2, m/s^2, rad/s^2")
+    pos, vel, acc = C.point_kinematics(model, traj.q, traj.qd, traj.qdd, model.point_body, model.point_local)
+    for k, p in enumerate(model.point_names):
+        out[f"points/{p}/position"] = (pos[:, k], "m")
+        out[f"points/{p}/velocity"] = (vel[:, k], "m/s")
+        out[f"points/{p}/acceleration"] = (acc[:, k], "m/s^2")
+    values = C.driver_values(model, traj.q)
+    rates = C.driver_rates(model, traj.q, traj.qd)
+    for d in model.drivers:
+        out[f"drivers/{d.name}/value"] = (values[:, d.column], d.unit)
+        out[f"drivers/{d.name}/target"] = (traj.f[:, d.column], d.unit)
+        if traj.lam is not None:
+            lam = traj.lam[:, d.row]
+            effort = -lam if d.kind == "rotational" else -lam * traj.f[:, d.column]
+            out[f"drivers/{d.name}/effort"] = (effort, "N m" if d.kind == "rotational" else "N")
+            out[f"drivers/{d.name}/power"] = (effort * rates[:, d.column], "W")
+    if traj.lam is not None:
+        out.update(reactions(model, traj.lam, traj.q))
+    T, V = D.energies(model, traj.q, traj.qd, gravity)
+    out["energy/kinetic"] = (T, "J")
+    out["energy/potential"] = (V, "J")
+    pos_v, ang_v = C.violations(model, traj.q, traj.f)
+    out["constraint_violation"] = (pos_v, "m")
+    out["angle_violation"] = (ang_v, "rad")
+    if N and model.n_rows:
+        rate_v = np.abs(C.constraint_rates(model, traj.q, traj.qd, traj.f, traj.fd)).max(axis=1)
+    else:
+        rate_v = np.zeros(N)
+    out["velocity_violation"] = (rate_v, "mixed (m/s, rad/s, m^2/s)")
+    return out
+
+
+def reactions(model: Model, lam: np.ndarray, q: np.ndarray) -> dict[str, tuple[np.ndarray, str]]:
+    """joints/<j>/reaction (N, k-1, 2): the force the joint applies to each body after the first;
+    translational joints add reaction_moment (N, 1): the couple on the slider about the joint point."""
+    out: dict[str, tuple[np.ndarray, str]] = {}
+    N = lam.shape[0]
+    o = model.row_offsets
+    pins = model.pins
+    pin_force = -lam[:, o["pins"] : o["pins"] + 2 * pins.count].reshape(N, pins.count, 2)
+    sl = model.sliders
+    sl_lam = lam[:, o["sliders"] : o["sliders"] + 2 * sl.count].reshape(N, sl.count, 2)
+    if sl.count:
+        qe = C.extend(model, q)
+        n = C.rotate(qe[:, sl.bi, 2], sl.ni)
+    for ji, name in enumerate(model.joint_names):
+        if model.joint_kinds[ji] == "revolute":
+            out[f"joints/{name}/reaction"] = (pin_force[:, pins.joint == ji], "N")
+        else:
+            k = int(np.flatnonzero(sl.joint == ji)[0])
+            out[f"joints/{name}/reaction"] = ((-sl_lam[:, k, 0, None] * n[:, k])[:, None, :], "N")
+            out[f"joints/{name}/reaction_moment"] = (-sl_lam[:, k, 1][:, None], "N m")
+    return out

@@ -1,0 +1,305 @@
+"""Read a mechanism file: text -> YAML data (with lines) -> overrides -> pydantic spec -> name checks.
+
+Every problem is reported as (location, message) with the file, line, column and field path, and
+raised together as one `SpecError`, so the user fixes them in one pass.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path as FsPath
+from typing import Any
+
+import yaml
+from pydantic import BaseModel, ValidationError
+
+from horseleg_cli.errors import InputFileError, SpecError
+from horseleg_cli.spec import schema
+from horseleg_cli.spec.schema import GROUND, MechanismSpec
+from horseleg_cli.spec.source import Path, SourceMap, YamlProblem, format_path, load_yaml
+
+MAX_FILE_BYTES = 16 * 1024 * 1024
+
+
+@dataclass(frozen=True)
+class Override:
+    """A `--set PATH=VALUE` given on the command line, PATH dotted into the file's fields."""
+
+    path: str
+    value: Any
+
+    @property
+    def parts(self) -> tuple[str | int, ...]:
+        return tuple(int(p) if p.lstrip("-").isdigit() else p for p in self.path.split("."))
+
+    @classmethod
+    def parse(cls, text: str) -> Override:
+        if "=" not in text:
+            raise SpecError("--set", [("", f"'{text}' is not PATH=VALUE (e.g. bodies.crank.length=0.03)")])
+        path, raw = text.split("=", 1)
+        return cls(path.strip(), parse_scalar(raw))
+
+    def label(self) -> str:
+        return f"{self.path}={self.value}"
+
+
+def parse_scalar(raw: str) -> Any:
+    """A command-line value as YAML reads it: numbers, true/false, names."""
+    try:
+        return yaml.safe_load(raw)
+    except yaml.YAMLError:
+        return raw
+
+
+@dataclass(frozen=True)
+class LoadedSpec:
+    """A validated spec with its original text (stored verbatim in results) and source map."""
+
+    spec: MechanismSpec
+    text: str
+    file: str
+    source: SourceMap
+    overrides: tuple[Override, ...] = ()
+
+    def where(self, path: Path) -> str:
+        return self.source.where(path)
+
+
+def read_text(file: str | FsPath) -> str:
+    p = FsPath(file)
+    if not p.exists():
+        raise InputFileError(f"{file}: no such file")
+    if p.is_dir():
+        raise InputFileError(f"{file}: is a directory, not a mechanism file")
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        raise InputFileError(f"{file}: cannot be read ({exc.strerror})") from None
+    if len(data) > MAX_FILE_BYTES:
+        raise InputFileError(f"{file}: {len(data)} bytes is too large for a mechanism file")
+    if b"\x00" in data:
+        raise InputFileError(f"{file}: is a binary file, not a YAML mechanism file")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise InputFileError(f"{file}: is not UTF-8 text (byte {exc.start})") from None
+
+
+def load_spec(file: str | FsPath, overrides: Sequence[Override] = ()) -> LoadedSpec:
+    return parse_spec(read_text(file), str(file), overrides)
+
+
+def parse_spec(text: str, file: str = "<text>", overrides: Sequence[Override] = ()) -> LoadedSpec:
+    try:
+        data, smap = load_yaml(text, file)
+    except YamlProblem as exc:
+        loc = f"{file}:{exc.line}:{exc.column}" if exc.line else file
+        raise SpecError(file, [(loc, exc.message)]) from None
+    for ov in overrides:
+        apply_override(data, ov, file)
+    try:
+        spec = MechanismSpec.model_validate(data)
+    except ValidationError as exc:
+        raise SpecError(file, [_locate_pydantic(e, data, smap) for e in exc.errors()]) from None
+    problems = [(smap.where(path), msg) for path, msg in check_names(spec)]
+    if problems:
+        raise SpecError(file, problems)
+    return LoadedSpec(spec, text, file, smap, tuple(overrides))
+
+
+# ------------------------------------------------------------------------------------ overrides
+def apply_override(data: dict, ov: Override, file: str) -> None:
+    """Set one field in the raw data, before validation, so the schema checks the new value too."""
+    parts = ov.parts
+    node: Any = data
+    for depth, part in enumerate(parts[:-1]):
+        node = _child(node, part, parts[: depth + 1], ov, file)
+    last = parts[-1]
+    if isinstance(node, dict):
+        if last not in node and not _is_known_field(node, parts):
+            _no_such_field(node, last, parts, ov, file)
+        node[last] = ov.value
+    elif isinstance(node, list) and isinstance(last, int) and -len(node) <= last < len(node):
+        node[last] = ov.value
+    else:
+        _no_such_field(node, last, parts, ov, file)
+
+
+def _child(node: Any, part: str | int, upto: tuple, ov: Override, file: str) -> Any:
+    if isinstance(node, dict) and part in node:
+        return node[part]
+    if isinstance(node, list) and isinstance(part, int) and -len(node) <= part < len(node):
+        return node[part]
+    _no_such_field(node, part, upto, ov, file)
+
+
+def _is_known_field(node: dict, parts: tuple) -> bool:
+    """An optional field the file left out may still be set (e.g. analysis.dt)."""
+    return parts[-1] in _ALL_FIELDS
+
+
+def _no_such_field(node: Any, part: Any, upto: tuple, ov: Override, file: str) -> None:
+    options = sorted(str(k) for k in node) if isinstance(node, dict) else []
+    if isinstance(node, list):
+        options = [str(i) for i in range(len(node))]
+    hint = suggest(str(part), options)
+    allowed = f"; allowed here: {', '.join(options[:20])}" if options else ""
+    raise SpecError(file, [(f"--set {ov.path}", f"no field '{format_path(upto)}'{hint}{allowed}")])
+
+
+# ------------------------------------------------------------------------- pydantic -> locations
+def _all_field_names() -> set[str]:
+    names: set[str] = set()
+    for obj in vars(schema).values():
+        if isinstance(obj, type) and issubclass(obj, BaseModel):
+            names.update(obj.model_fields)
+    return names
+
+
+_ALL_FIELDS = _all_field_names()
+
+
+def _locate_pydantic(err: dict, data: Any, smap: SourceMap) -> tuple[str, str]:
+    """Map a pydantic error location onto the data path (dropping union tags) and its line."""
+    path: list[str | int] = []
+    node = data
+    for part in err["loc"]:
+        if isinstance(node, dict) and part in node:
+            node = node[part]
+            path.append(part)
+        elif isinstance(node, list) and isinstance(part, int) and part < len(node):
+            node = node[part]
+            path.append(part)
+        elif isinstance(node, dict) and node.get("type") == part:
+            continue  # the discriminator's tag, not a key of the file
+        elif isinstance(part, str) and part.startswith(("function-", "tagged-union")):
+            continue
+        else:
+            path.append(part)
+            node = None
+    kind = err["type"]
+    field = path[-1] if path else ""
+    if kind == "extra_forbidden":
+        msg = f"unknown field '{field}'{suggest(str(field), _ALL_FIELDS)}"
+    elif kind == "missing":
+        msg = f"missing required field '{field}'"
+    elif kind == "union_tag_invalid":
+        msg = f"{err['msg']}"
+    elif kind == "finite_number":
+        msg = "must be a finite number (not NaN or infinity)"
+    else:
+        msg = err["msg"]
+        if "input" in err and not isinstance(err["input"], dict | list):
+            msg += f" (got {err['input']!r})"
+    return smap.where(tuple(path)), msg
+
+
+# --------------------------------------------------------------------------------- name checks
+def suggest(name: str, candidates: Iterable[str]) -> str:
+    match = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.6)
+    return f": did you mean '{match[0]}'?" if match else ""
+
+
+def check_names(spec: MechanismSpec) -> list[tuple[Path, str]]:
+    """Cross-references the schema cannot see: every name used must be defined, once."""
+    problems: list[tuple[Path, str]] = []
+    points = set(spec.points)
+    bodies = set(spec.bodies)
+
+    def need_point(path: Path, name: str, what: str) -> None:
+        if name not in points:
+            problems.append((path, f"{what} names point '{name}', which is not in points{suggest(name, points)}"))
+
+    def need_body(path: Path, name: str, what: str, allow_ground: bool = True) -> None:
+        if name == GROUND and allow_ground:
+            return
+        if name not in bodies:
+            cands = bodies | ({GROUND} if allow_ground else set())
+            problems.append((path, f"{what} names body '{name}', which is not in bodies{suggest(name, cands)}"))
+
+    carried: dict[str, set[str]] = {GROUND: set(spec.ground)}
+    if GROUND in bodies:
+        problems.append((("bodies", GROUND), "'ground' is reserved for the fixed frame; list fixed points under ground"))
+    for i, name in enumerate(spec.ground):
+        need_point(("ground", i), name, "ground")
+    _no_repeats(problems, ("ground",), spec.ground, "ground lists point")
+    for bname, body in spec.bodies.items():
+        carried[bname] = set(body.points)
+        for i, p in enumerate(body.points):
+            need_point(("bodies", bname, "points", i), p, f"body '{bname}'")
+        _no_repeats(problems, ("bodies", bname, "points"), body.points, f"body '{bname}' lists point")
+        if isinstance(body, schema.RigidBody) and isinstance(body.com, str):
+            need_point(("bodies", bname, "com"), body.com, f"body '{bname}' com")
+    for jname, joint in spec.joints.items():
+        at = joint.point or jname
+        if at not in points:
+            need_point(("joints", jname, "point" if joint.point else "type"), at, f"joint '{jname}'")
+            continue
+        for i, b in enumerate(joint.bodies):
+            need_body(("joints", jname, "bodies", i), b, f"joint '{jname}'")
+            if b in carried and at not in carried[b] and isinstance(joint, schema.RevoluteJoint):
+                problems.append((("joints", jname, "bodies", i),
+                                 f"joint '{jname}' pins point '{at}' on body '{b}', which does not carry it"
+                                 f" (add '{at}' to the points of '{b}')"))
+        _no_repeats(problems, ("joints", jname, "bodies"), list(joint.bodies), f"joint '{jname}' lists body")
+        if isinstance(joint, schema.TranslationalJoint) and math.hypot(*joint.axis) == 0:
+            problems.append((("joints", jname, "axis"), "the sliding axis must not be zero"))
+    for dname, drv in spec.drivers.items():
+        base = ("drivers", dname)
+        if isinstance(drv, schema.RotationalDriver):
+            need_point((*base, "axle"), drv.axle, f"driver '{dname}' axle")
+            need_point((*base, "pin"), drv.pin, f"driver '{dname}' pin")
+            if drv.body:
+                need_body((*base, "body"), drv.body, f"driver '{dname}'", allow_ground=False)
+            if drv.relative_to:
+                need_body((*base, "relative_to"), drv.relative_to, f"driver '{dname}'")
+        else:
+            for i, p in enumerate(drv.points):
+                need_point((*base, "points", i), p, f"driver '{dname}'")
+            for i, b in enumerate(drv.bodies or ()):
+                need_body((*base, "bodies", i), b, f"driver '{dname}'")
+            if drv.function is None and drv.level is None:
+                problems.append((base, f"driver '{dname}' needs a function or a level"))
+            if drv.level is not None and drv.level not in (drv.levels or {}):
+                problems.append(((*base, "level"), f"level '{drv.level}' is not in levels"
+                                 f"{suggest(drv.level, drv.levels or {})}"))
+            if drv.function is not None and drv.level is not None:
+                problems.append(((*base, "level"), "give either function or level, not both"))
+    for fname, force in spec.forces.items():
+        base = ("forces", fname)
+        if isinstance(force, schema.SpringDamper):
+            for i, p in enumerate(force.points):
+                need_point((*base, "points", i), p, f"force '{fname}'")
+            for i, b in enumerate(force.bodies or ()):
+                need_body((*base, "bodies", i), b, f"force '{fname}'")
+        elif isinstance(force, schema.RotationalSpringDamper):
+            for i, b in enumerate(force.bodies):
+                need_body((*base, "bodies", i), b, f"force '{fname}'")
+        else:
+            need_body((*base, "body"), force.body, f"force '{fname}'", allow_ground=False)
+            if force.point:
+                need_point((*base, "point"), force.point, f"force '{fname}'")
+    for bname in spec.initial_velocities:
+        need_body(("initial_velocities", bname), bname, "initial_velocities", allow_ground=False)
+    for key in ("end_effector", "reference_point"):
+        value = getattr(spec, key)
+        if value is not None:
+            need_point((key,), value, key)
+    for lname, loop in spec.loops.items():
+        for i, p in enumerate(loop.joints):
+            need_point(("loops", lname, "joints", i), p, f"loop '{lname}'")
+        for side in ("input", "output"):
+            for i, p in enumerate(getattr(loop, side) or ()):
+                need_point(("loops", lname, side, i), p, f"loop '{lname}' {side}")
+    return problems
+
+
+def _no_repeats(problems: list, path: Path, names: list[str], what: str) -> None:
+    seen: set[str] = set()
+    for i, n in enumerate(names):
+        if n in seen:
+            problems.append(((*path, i), f"{what} '{n}' twice"))
+        seen.add(n)

@@ -1,0 +1,275 @@
+"""The mechanism file in the user's language: pydantic v2 models, `schema_version: 1`.
+
+Everything here is in the file's own units (see `Units`); nothing is converted. Names are the user's
+names. The compile step (`horseleg_cli.model`) turns a validated `MechanismSpec` into SI arrays.
+
+Field order and docstrings matter: they become the JSON Schema that editors show
+(`horseleg schema`).
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+SCHEMA_VERSION = 1
+GROUND = "ground"
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+Vec2 = tuple[Finite, Finite]
+Name = Annotated[str, Field(min_length=1, max_length=80, pattern=r"^[A-Za-z_][A-Za-z0-9_.\-]*$")]
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Units(Strict):
+    """Units of every number in the file. Derived quantities follow: density mass/length, inertia
+    mass*length^2, force mass*length/s^2, gravity length/s^2, rates per second."""
+
+    length: Literal["m", "cm", "mm"] = "m"
+    angle: Literal["rad", "deg"] = "rad"
+    mass: Literal["kg", "g"] = "kg"
+
+
+# ----------------------------------------------------------------------------- driver functions
+class ConstantFunction(Strict):
+    """f(t) = value."""
+
+    type: Literal["constant"]
+    value: Finite
+
+
+class LinearFunction(Strict):
+    """f(t) = value + rate * t (rate in units per second)."""
+
+    type: Literal["linear"]
+    value: Finite = 0.0
+    rate: Finite
+
+
+class HarmonicFunction(Strict):
+    """f(t) = mean + amplitude * sin(omega * t + phase); omega in rad/s, phase in angle units."""
+
+    type: Literal["harmonic"]
+    mean: Finite = 0.0
+    amplitude: Finite
+    omega: Finite
+    phase: Finite = 0.0
+
+
+class TableFunction(Strict):
+    """A C2 cubic spline through (t, value) pairs; `periodic` repeats it with period t_last - t_first
+    (the first and last values must then agree). Outside the table a non-periodic spline extrapolates
+    its end polynomials."""
+
+    type: Literal["table"]
+    points: list[Vec2] = Field(min_length=4)
+    periodic: bool = False
+
+
+Function = Annotated[
+    ConstantFunction | LinearFunction | HarmonicFunction | TableFunction, Field(discriminator="type")
+]
+
+
+# ----------------------------------------------------------------------------------------- bodies
+class BarBody(Strict):
+    """A uniform slender bar between its first two points (I = m L^2 / 12 about its centre).
+    Further points ride on the bar at their reference positions."""
+
+    type: Literal["bar"]
+    points: list[Name] = Field(min_length=2)
+    density: Positive = Field(description="mass per length")
+    length: Positive | None = Field(
+        None, description="bar length; when given, the coordinates only guess the assembly branch"
+    )
+
+
+class TriangleBody(Strict):
+    """The rigid union of the three bars joining its first three points P, Q, R, each a uniform
+    slender bar of the given linear density. Further points ride on it at their reference positions."""
+
+    type: Literal["triangle"]
+    points: list[Name] = Field(min_length=3)
+    density: Positive = Field(description="mass per length")
+    lengths: tuple[Positive, Positive, Positive] | None = Field(
+        None, description="side lengths [PQ, QR, RP]; when given, the coordinates only guess the branch"
+    )
+
+
+class RigidBody(Strict):
+    """A body with explicit mass properties."""
+
+    type: Literal["rigid"]
+    points: list[Name] = Field(min_length=1)
+    mass: Positive
+    com: Name | Vec2 = Field(description="centre of mass: a point name or reference coordinates")
+    inertia: NonNegative = Field(description="moment of inertia about the centre of mass")
+
+
+Body = Annotated[BarBody | TriangleBody | RigidBody, Field(discriminator="type")]
+
+
+# ----------------------------------------------------------------------------------------- joints
+class RevoluteJoint(Strict):
+    """A pin at `point` (default: the joint's name) joining two or more bodies (`ground` may be one).
+    Internally it is k - 1 pairwise pins between the first body and each other body."""
+
+    type: Literal["revolute"]
+    point: Name | None = None
+    bodies: list[Name] = Field(min_length=2)
+    friction: NonNegative = Field(0.0, description="viscous friction torque per relative rate")
+
+
+class TranslationalJoint(Strict):
+    """A slider: `bodies[1]` slides on `bodies[0]` along `axis` (global direction at the reference
+    pose) through `point`, without relative rotation."""
+
+    type: Literal["translational"]
+    point: Name | None = None
+    bodies: tuple[Name, Name]
+    axis: Vec2
+
+
+Joint = Annotated[RevoluteJoint | TranslationalJoint, Field(discriminator="type")]
+
+
+# ---------------------------------------------------------------------------------------- drivers
+class RotationalDriver(Strict):
+    """Drives the unwrapped counter-clockwise angle of the axle->pin vector (from +x, or relative to
+    `relative_to`'s axes) to f(t). The driven body carries both points; by default it is found from
+    them, and `relative_to` is the other body pinned at the axle."""
+
+    type: Literal["rotational"]
+    axle: Name
+    pin: Name
+    function: Function
+    body: Name | None = None
+    relative_to: Name | None = None
+
+
+class DistanceDriver(Strict):
+    """Drives the distance between two points to f(t) (the paper's relative distance driver).
+    Named `levels` (e.g. min/avg/max) are constant lengths a sweep can pick by name; `level` picks
+    the default when `function` is omitted."""
+
+    type: Literal["distance"]
+    points: tuple[Name, Name]
+    bodies: tuple[Name, Name] | None = None
+    function: Function | None = None
+    levels: dict[Name, Positive] | None = None
+    level: Name | None = None
+
+
+Driver = Annotated[RotationalDriver | DistanceDriver, Field(discriminator="type")]
+
+
+# ----------------------------------------------------------------------------------------- forces
+class SpringDamper(Strict):
+    """Point-to-point spring, damper and constant actuator along the line between two points.
+    Tension is positive: F = stiffness (L - free_length) + damping dL/dt - actuator_force pulls
+    the points together."""
+
+    type: Literal["spring_damper"]
+    points: tuple[Name, Name]
+    bodies: tuple[Name, Name] | None = None
+    stiffness: NonNegative = 0.0
+    damping: NonNegative = 0.0
+    free_length: NonNegative = 0.0
+    actuator_force: Finite = Field(0.0, description="constant force pushing the points apart")
+
+
+class RotationalSpringDamper(Strict):
+    """Torque -stiffness (phi_j - phi_i - free_angle) - damping (phi_j' - phi_i') on bodies[1],
+    and its reaction on bodies[0]."""
+
+    type: Literal["rotational_spring_damper"]
+    bodies: tuple[Name, Name]
+    stiffness: NonNegative = 0.0
+    damping: NonNegative = 0.0
+    free_angle: Finite = 0.0
+
+
+class BodyForce(Strict):
+    """A constant force (global frame) at `point` (default: the centre of mass) and a torque."""
+
+    type: Literal["body_force"]
+    body: Name
+    force: Vec2 = (0.0, 0.0)
+    torque: Finite = 0.0
+    point: Name | None = None
+
+
+Force = Annotated[SpringDamper | RotationalSpringDamper | BodyForce, Field(discriminator="type")]
+
+
+# --------------------------------------------------------------------------------- loops, state
+class Loop(Strict):
+    """A closed loop of joints in order, and its input and output angles for classification. An
+    angle is [P, Q] (the counter-clockwise angle of P->Q from +x) or [P, Q, R] (at Q, from Q->P to
+    Q->R)."""
+
+    joints: list[Name] = Field(min_length=3)
+    input: list[Name] | None = Field(None, min_length=2, max_length=3)
+    output: list[Name] | None = Field(None, min_length=2, max_length=3)
+
+
+class InitialVelocity(Strict):
+    velocity: Vec2 = (0.0, 0.0)
+    angular_velocity: Finite = 0.0
+
+
+class Baumgarte(Strict):
+    """Constraint stabilisation gamma - 2 alpha Phi' - beta^2 Phi. beta defaults to sqrt(2 alpha)."""
+
+    alpha: NonNegative = 15.0
+    beta: NonNegative | None = None
+
+
+class Analysis(Strict):
+    """Defaults for `horseleg simulate`; every one can be overridden on the command line."""
+
+    type: Literal["kinematic", "inverse", "dynamic"] = "kinematic"
+    t_end: Positive | None = Field(None, description="default: one period of the first rotational driver, else 1 s")
+    dt: Positive = 1e-3
+    gravity: Vec2 | None = Field(None, description="length/s^2; default (0, -9.81 m/s^2)")
+    baumgarte: Baumgarte = Baumgarte()
+    integrator: Literal["euler", "semi-implicit-euler", "rk4", "RK45", "DOP853", "Radau", "BDF", "LSODA"] = "rk4"
+    rtol: Positive = 1e-8
+    atol: Positive = 1e-10
+
+
+class Gait(Strict):
+    """How the gait metrics read the end-effector path. `ground_tolerance` is a length, or a string
+    such as "2%" meaning a percentage of each run's step height."""
+
+    ground_tolerance: Positive | str = "2%"
+    ground_line: Finite | None = Field(None, description="a fixed ground line y = ground_line")
+    stance_direction: Literal["+x", "-x"] | None = None
+
+
+class MechanismSpec(Strict):
+    """A planar linkage: named points at the reference (assembly) pose, the bodies that carry them,
+    joints, drivers, forces and analysis defaults."""
+
+    schema_version: Literal[1] = Field(description="always 1 for this layout")
+    name: str | None = None
+    description: str | None = None
+    units: Units = Units()
+    points: dict[Name, Vec2] = Field(min_length=1)
+    ground: list[Name] = Field(default_factory=list, description="fixed points, carried by the ground")
+    bodies: dict[Name, Body] = Field(min_length=1)
+    joints: dict[Name, Joint] = Field(default_factory=dict)
+    drivers: dict[Name, Driver] = Field(default_factory=dict)
+    forces: dict[Name, Force] = Field(default_factory=dict)
+    initial_velocities: dict[Name, InitialVelocity] = Field(default_factory=dict)
+    end_effector: Name | None = None
+    reference_point: Name | None = None
+    loops: dict[Name, Loop] = Field(default_factory=dict)
+    analysis: Analysis = Analysis()
+    gait: Gait = Gait()

@@ -1,0 +1,113 @@
+"""YAML text -> plain Python data, remembering where every value came from.
+
+PyYAML silently keeps the last of duplicate keys, and its constructed data forgets line numbers, so
+we compose the node graph ourselves: each mapping key must be unique, and each value's path
+(("bodies", "crank", "density")) maps to its (line, column), 1-based, for error messages.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import yaml
+import yaml.constructor
+
+Path = tuple[str | int, ...]
+
+
+@dataclass
+class SourceMap:
+    """Where each path of a document stands in its file."""
+
+    file: str
+    marks: dict[Path, tuple[int, int]] = field(default_factory=dict)
+    key_marks: dict[Path, tuple[int, int]] = field(default_factory=dict)
+
+    def locate(self, path: Path) -> tuple[int, int] | None:
+        """The line and column of `path`, or of its nearest ancestor that has one."""
+        p = tuple(path)
+        while p:
+            if p in self.marks:
+                return self.marks[p]
+            p = p[:-1]
+        return self.marks.get((), None)
+
+    def where(self, path: Path) -> str:
+        """'file:line:col: a.b.c' for messages."""
+        loc = self.locate(path)
+        dotted = format_path(path)
+        if loc is None:
+            return f"{self.file}: {dotted}" if dotted else self.file
+        line, col = loc
+        return f"{self.file}:{line}:{col}: {dotted}" if dotted else f"{self.file}:{line}:{col}"
+
+
+def format_path(path: Path) -> str:
+    out = ""
+    for part in path:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out
+
+
+class YamlProblem(Exception):
+    """A problem in the YAML text itself (syntax, duplicate key, not a mapping)."""
+
+    def __init__(self, message: str, line: int | None = None, column: int | None = None):
+        super().__init__(message)
+        self.message = message
+        self.line = line
+        self.column = column
+
+
+def _mark(node: yaml.Node) -> tuple[int, int]:
+    return node.start_mark.line + 1, node.start_mark.column + 1
+
+
+def load_yaml(text: str, file: str) -> tuple[Any, SourceMap]:
+    """Parse `text`; return the data and its source map. Raises YamlProblem."""
+    smap = SourceMap(file)
+    try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        reason = exc.problem or exc.context or "invalid YAML"
+        if mark is not None:
+            raise YamlProblem(f"YAML syntax error: {reason}", mark.line + 1, mark.column + 1) from None
+        raise YamlProblem(f"YAML syntax error: {reason}") from None
+    except yaml.YAMLError as exc:  # reader errors: control characters, bad encoding
+        raise YamlProblem(f"not a readable YAML text: {exc}") from None
+    if node is None:
+        raise YamlProblem("the file is empty (expected a mapping with schema_version, points, bodies, ...)")
+    if not isinstance(node, yaml.MappingNode):
+        kind = "a list" if isinstance(node, yaml.SequenceNode) else "a single value"
+        raise YamlProblem(f"the file holds {kind}, not a mapping of fields", *_mark(node))
+    constructor = yaml.constructor.SafeConstructor()
+    return _build(node, (), smap, constructor), smap
+
+
+def _build(node: yaml.Node, path: Path, smap: SourceMap, constructor: yaml.constructor.SafeConstructor) -> Any:
+    smap.marks[path] = _mark(node)
+    if isinstance(node, yaml.MappingNode):
+        out: dict[Any, Any] = {}
+        first_seen: dict[Any, tuple[int, int]] = {}
+        for key_node, value_node in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                raise YamlProblem("YAML merge keys ('<<') are not supported", *_mark(key_node))
+            key = constructor.construct_object(key_node, deep=True)
+            if not isinstance(key, str | int | float | bool) or key is None:
+                raise YamlProblem("mapping keys must be plain names", *_mark(key_node))
+            key = str(key) if not isinstance(key, str) else key
+            if key in first_seen:
+                line, _ = first_seen[key]
+                where = format_path(path) or "the top level"
+                raise YamlProblem(
+                    f"duplicate key '{key}' in {where} (first given at line {line})", *_mark(key_node)
+                )
+            first_seen[key] = _mark(key_node)
+            smap.key_marks[(*path, key)] = _mark(key_node)
+            out[key] = _build(value_node, (*path, key), smap, constructor)
+        return out
+    if isinstance(node, yaml.SequenceNode):
+        return [_build(child, (*path, i), smap, constructor) for i, child in enumerate(node.value)]
+    return constructor.construct_object(node, deep=True)
