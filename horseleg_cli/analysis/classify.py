@@ -415,11 +415,13 @@ def fourbar_circuit(g: float, a: float, b: float, h: float, theta2: ArrayLike, *
     """Positions along one assembly circuit, followed by continuity through change points.
 
     Every sample is one of the two closed-form solutions of `fourbar_positions` (so it closes the loop
-    to round-off). The walk starts on ``branch`` at the sample where the two solutions are farthest
-    apart (times |A − Q|, so not next to a kite's change point) and runs forwards and backwards from there; each step takes the solution nearer to the
-    linear extrapolation of the two previous B's. Away from change points this is exactly the
-    fixed-side branch. Through a change point it keeps the smooth continuation: a parallelogram stays
-    a parallelogram (the fixed-side solution would switch to the antiparallelogram at θ₂ = 0, 180°),
+    to round-off). The walk starts at the sample where the two solutions are farthest apart (times
+    |A − Q|, so not next to a kite's change point), preferring samples with the input pin above the
+    ground line (sin θ₂ > 0); there it takes ``branch`` (+1: B left of A→Q). From there it runs forwards
+    and backwards; each step takes the solution nearer to the linear extrapolation of the two
+    previous B's. Away from change points this is exactly the fixed-side branch. Through a change
+    point it keeps the smooth continuation: a parallelogram stays a parallelogram (+1 is the
+    non-crossed one; the fixed-side solution would switch to the antiparallelogram at θ₂ = 0, 180°),
     and a kite swaps its two solutions, so its circuit closes only after two input turns. ``theta2``
     should be ordered along the motion and finely sampled. Raises ``ValueError`` if any sample is
     infeasible.
@@ -430,9 +432,10 @@ def fourbar_circuit(g: float, a: float, b: float, h: float, theta2: ArrayLike, *
     minus = fourbar_positions(g, a, b, h, theta2, branch=-1, tol=tol)
     if not np.all(plus.feasible):
         bad = np.degrees(plus.theta2[~plus.feasible])
+        arcs = [tuple(round(math.degrees(x), 6) for x in arc) for arc in input_arcs(g, a, b, h)]
         raise ValueError(
             f"{bad.size} input angle(s) admit no assembly, e.g. θ₂ = {bad[0]:.6g}°; "
-            f"feasible arcs (deg): {[tuple(round(math.degrees(x), 6) for x in arc) for arc in input_arcs(g, a, b, h)]}"
+            f"feasible arcs (deg): {arcs}"
         )
     n = plus.theta2.size
     A = plus.A
@@ -443,9 +446,12 @@ def fourbar_circuit(g: float, a: float, b: float, h: float, theta2: ArrayLike, *
     if np.all(coincide_arr):
         raise ValueError("the input pin stays on the output pivot: the circuit is undetermined")
     coincide = coincide_arr.tolist()
-    # start where the two solutions are best separated and the line A–Q is well defined
+    # start where the two solutions are best separated and the line A–Q is well defined, with the
+    # input pin above the ground line if it ever is
     score = np.hypot(*(plus.B - minus.B).T) * np.hypot(Aq[:, 0], Aq[:, 1])
-    k0 = int(np.argmax(np.where(coincide_arr, -1.0, score)))
+    score = np.where(coincide_arr, -1.0, score)
+    upper = A[:, 1] > 1e-9 * a
+    k0 = int(np.argmax(np.where(upper, score, -1.0) if np.any(upper & ~coincide_arr) else score))
     out: list[list[float] | None] = [None] * n
     out[k0] = Bp[k0] if br == 1 else Bm[k0]
 

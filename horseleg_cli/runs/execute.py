@@ -160,6 +160,8 @@ def execute(request: RunRequest, progress: Callable[[int, int], None] | None = N
         if settings.integrator not in D.FIXED_STEP:
             attrs.update(rtol=settings.rtol, atol=settings.atol)
     attrs.update(driver_attrs)
+    attrs["driver_names"] = [d.name for d in model.drivers]
+    attrs["parameters"] = {**driver_attrs, **{o.path: o.value for o in request.overrides}}
     attrs.update({f"option.{k}": v for k, v in opts.given().items()})
     if request.overrides:
         attrs["overrides"] = {o.path: o.value for o in request.overrides}

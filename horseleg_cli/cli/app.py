@@ -1,0 +1,386 @@
+"""The `horseleg` command: a thin typer layer over spec -> model -> core -> analysis -> io.
+
+Human output and progress go to stderr (rich); `--json` output goes to stdout. Exit codes are the
+`ExitCode` table (README.md, "Exit codes").
+"""
+
+from __future__ import annotations
+
+import json
+import shlex
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.markup import escape
+from rich.table import Table
+
+from horseleg_cli import __version__
+from horseleg_cli.cli.console import ProgressBar, clean_json, emit_json, err, fmt, handle_errors
+from horseleg_cli.errors import HorselegError, SpecError
+
+app = typer.Typer(
+    name="horseleg",
+    help="Kinematic, inverse-dynamic and forward-dynamic simulation of planar closed-loop leg linkages.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+    rich_markup_mode=None,
+)
+
+JsonOpt = Annotated[bool, typer.Option("--json", help="print machine-readable JSON on stdout")]
+ForceOpt = Annotated[bool, typer.Option("--force", help="overwrite an existing output file")]
+SetOpt = Annotated[list[str] | None, typer.Option("--set", help="override a field: PATH=VALUE (e.g. bodies.crank.length=0.03)")]
+
+
+def command_line() -> str:
+    return "horseleg " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+
+
+def version_callback(value: bool) -> None:
+    if value:
+        print(f"horseleg {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(version: Annotated[bool, typer.Option("--version", callback=version_callback, is_eager=True,
+                                                help="print the version and exit")] = False) -> None:
+    """horseleg: planar closed-loop leg linkages."""
+
+
+# ------------------------------------------------------------------------------------ schema
+@app.command()
+@handle_errors
+def schema() -> None:
+    """Print the JSON Schema of mechanism files (schema_version 1)."""
+    from horseleg_cli.spec.jsonschema import mechanism_json_schema
+
+    emit_json(mechanism_json_schema())
+
+
+# ---------------------------------------------------------------------------------- validate
+@app.command()
+@handle_errors
+def validate(
+    file: Annotated[Path, typer.Argument(help="mechanism YAML file")],
+    set_: SetOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Check a mechanism file: schema, names, units, assembly, mobility and constraint rank."""
+    from horseleg_cli.core import kinematics as K
+    from horseleg_cli.core.diagnostics import rank_report
+    from horseleg_cli.model.compile import compile_model
+    from horseleg_cli.spec.load import Override, load_spec
+
+    loaded = load_spec(file, [Override.parse(s) for s in set_ or []])
+    model = compile_model(loaded)
+    q, f_ref = K.assemble_reference(model)
+    report = rank_report(model, q, f_ref)
+    pins = model.pins.count
+    out = {
+        "file": str(file), "valid": True, "name": model.name,
+        "bodies": model.n_bodies, "joints": len(model.joint_names), "pairwise_pins": pins,
+        "translational_joints": model.sliders.count, "drivers": [d.name for d in model.drivers],
+        "mobility": model.mobility, "mobility_after_drivers": model.mobility_after_drivers,
+        "rank": report.rank, "constraint_rows": report.rows, "coordinates": report.coords,
+        "redundant_constraints": report.redundant, "free_bodies": report.free_bodies,
+        "end_effector": model.end_effector, "loops": list(model.loops),
+    }
+    problems = []
+    if report.redundant:
+        problems.append(f"redundant constraints (rank {report.rank} < {report.rows} rows): {', '.join(report.redundant)}")
+    if report.dof_after_drivers > 0 and model.drivers:
+        problems.append(f"{report.dof_after_drivers} degree(s) of freedom remain after the drivers; "
+                        f"free bodies: {', '.join(report.free_bodies)} (fine for --analysis dynamic only)")
+    out["warnings"] = problems
+    if as_json:
+        emit_json(out)
+    else:
+        err.print(f"[bold green]valid[/] {escape(str(file))}: {model.n_bodies} moving bodies, "
+                  f"{len(model.joint_names)} joints ({pins} pairwise pins, {model.sliders.count} sliders), "
+                  f"{len(model.drivers)} driver(s)")
+        err.print(f"  mobility by Eq. (1): 3 x {model.n_bodies} - {model.n_joint_rows} = {model.mobility}; "
+                  f"after drivers: {model.mobility_after_drivers}; rank of Phi_q at the assembled pose: "
+                  f"{report.rank} of {report.rows} rows")
+        for p in problems:
+            err.print(f"  [yellow]warning:[/] {escape(p)}")
+
+
+# ---------------------------------------------------------------------------------- simulate
+@app.command()
+@handle_errors
+def simulate(
+    file: Annotated[Path, typer.Argument(help="mechanism YAML file")],
+    output: Annotated[Path | None, typer.Option("-o", "--output", help="results file (default: <stem>.h5)")] = None,
+    analysis: Annotated[str | None, typer.Option(help="kinematic | inverse | dynamic (default: the file's)")] = None,
+    integrator: Annotated[str | None, typer.Option(help="euler | semi-implicit-euler | rk4 | RK45 | DOP853 | Radau | BDF | LSODA")] = None,
+    dt: Annotated[float | None, typer.Option(help="output / integration time step, s")] = None,
+    t_end: Annotated[float | None, typer.Option("--t-end", help="end time, s")] = None,
+    alpha: Annotated[float | None, typer.Option(help="Baumgarte alpha (beta defaults to sqrt(2 alpha))")] = None,
+    beta: Annotated[float | None, typer.Option(help="Baumgarte beta")] = None,
+    rtol: Annotated[float | None, typer.Option(help="relative tolerance of adaptive integrators")] = None,
+    atol: Annotated[float | None, typer.Option(help="absolute tolerance of adaptive integrators")] = None,
+    linear_solver: Annotated[str, typer.Option("--linear-solver", help="auto | dense | sparse")] = "auto",
+    driver: Annotated[list[str] | None, typer.Option("--driver", help="hold a driver: NAME=LEVEL or NAME=VALUE (file units)")] = None,
+    set_: SetOpt = None,
+    force: ForceOpt = False,
+    as_json: JsonOpt = False,
+) -> None:
+    """Run one analysis and write one results file."""
+    from horseleg_cli.io.results import ResultsWriter, check_writable
+    from horseleg_cli.runs.execute import RunOptions, RunRequest, execute
+    from horseleg_cli.spec.load import Override, read_text
+
+    out_path = output or Path(file.stem + ".h5")
+    text = read_text(file)
+    check_writable(out_path, force)
+    options = RunOptions(analysis=analysis, t_end=t_end, dt=dt, integrator=integrator, alpha=alpha, beta=beta,
+                         rtol=rtol, atol=atol, linear_solver=linear_solver)
+    request = RunRequest(text, str(file), 0, file.stem, options, tuple(Override.parse(s) for s in set_ or []),
+                         tuple(parse_driver_setting(d) for d in driver or []))
+    with ProgressBar(f"simulating {file.name}", 1) as bar:
+        outcome = execute(request, progress=bar.update)
+    with ResultsWriter(out_path, mechanism_text=text, command=command_line(), software_version=__version__,
+                       force=force) as writer:
+        writer.add_run(outcome.record)
+    entry = summarise_record(outcome.record)
+    if as_json:
+        emit_json(clean_json({"output": str(out_path), "runs": [entry]}))
+    else:
+        print_run_table([entry], title=f"{file.name} -> {out_path}")
+    if outcome.status != "ok":
+        err.print(f"[bold red]error:[/] {escape(outcome.message)}")
+        for line in outcome.details:
+            err.print(f"  {escape(line)}")
+        err.print(f"  the {len(outcome.trajectory)} samples before the stop are in {escape(str(out_path))} "
+                  f"(status = {outcome.status})")
+        raise typer.Exit(outcome.exit_code or 6)
+
+
+def parse_driver_setting(text: str) -> tuple[str, str]:
+    if "=" not in text:
+        raise SpecError("--driver", [("", f"'{text}' is not NAME=VALUE (e.g. L3=max)")])
+    name, value = text.split("=", 1)
+    return name.strip(), value.strip()
+
+
+def summarise_record(record, rule=None) -> dict:
+    from horseleg_cli.analysis.gait import GroundRule
+    from horseleg_cli.runs.summary import parameters, run_metrics
+
+    rule = rule or GroundRule()
+    ds = record.datasets
+    metrics, note = run_metrics(record.attrs, lambda p: ds[p][0], lambda p: p in ds, rule)
+    entry = {"name": record.name, "status": record.attrs["status"], "analysis": record.attrs["analysis"],
+             "samples": record.attrs["samples"], "parameters": parameters(record.attrs), "metrics": metrics}
+    if note:
+        entry["note"] = note
+    return entry
+
+
+METRIC_COLUMNS = [("duty_factor", "duty factor", 4), ("step_height", "step height m", 4),
+                  ("depth_below_pivot", "depth below pivot m", 4), ("stride_length", "stride m", 4),
+                  ("foot_speed_min", "foot speed min m/s", 4), ("foot_speed_max", "foot speed max m/s", 4),
+                  ("foot_acceleration_max", "foot accel max m/s^2", 4), ("ground_tolerance", "ground tolerance m", 3),
+                  ("constraint_violation_max", "constraint violation m", 2)]
+
+
+def print_run_table(entries: list[dict], title: str, rule_text: str | None = None) -> None:
+    """Metrics as rows and runs as columns (the paper's layout), so a few runs fit a terminal."""
+    table = Table(title=title, title_justify="left")
+    table.add_column("metric")
+    for e in entries:
+        table.add_column(e["name"].split("_", 1)[-1], justify="right")
+    table.add_row("status", *[e["status"] for e in entries])
+    for key, head, digits in METRIC_COLUMNS:
+        values = [(e.get("metrics") or {}).get(key) for e in entries]
+        if any(v is not None for v in values):
+            table.add_row(head, *[fmt(v, digits) for v in values])
+    drivers = sorted({d for e in entries for d in ((e.get("metrics") or {}).get("drivers") or {})})
+    for d in drivers:
+        for key, head in (("effort_peak", "|effort| max"), ("power_mean_positive", "mean P+ W")):
+            values = [(((e.get("metrics") or {}).get("drivers") or {}).get(d) or {}).get(key) for e in entries]
+            table.add_row(f"{d} {head}", *[fmt(v) for v in values])
+    err.print(table)
+    if rule_text:
+        err.print(f"stance: {escape(rule_text)}")
+    for e in entries:
+        if e.get("note"):
+            err.print(f"  {escape(e['name'])}: {escape(e['note'])}")
+
+
+# --------------------------------------------------------------------------------------- info
+@app.command()
+@handle_errors
+def info(
+    results: Annotated[Path, typer.Argument(help="results file (.h5)")],
+    as_json: JsonOpt = False,
+) -> None:
+    """List a results file's runs and datasets."""
+    from horseleg_cli.io.results import ResultsFile
+
+    with ResultsFile(results) as rf:
+        runs = []
+        for name in rf.run_names:
+            runs.append({"name": name, "attrs": rf.run_attrs(name),
+                         "datasets": [{"path": p, "shape": list(s), "dtype": str(d), "unit": u}
+                                      for p, s, d, u in rf.list_datasets(name)]})
+        data = {"file": str(results), "attrs": rf.attrs, "runs": runs, "sweep": rf.sweep_table() is not None}
+    if as_json:
+        emit_json(clean_json(data))
+        return
+    a = data["attrs"]
+    err.print(f"[bold]{escape(str(results))}[/]: {a.get('format')} v{a.get('format_version')}, "
+              f"horseleg {a.get('software_version')}, created {a.get('created')}")
+    err.print(f"  command: {escape(str(a.get('command')))}")
+    for r in runs:
+        at = r["attrs"]
+        err.print(f"[bold]{escape(r['name'])}[/]: {at.get('analysis')}, status {at.get('status')}, "
+                  f"{at.get('samples')} samples, dt {at.get('dt')} s, t_end {fmt(at.get('t_end'))} s")
+        params = at.get("parameters") or {}
+        if params:
+            err.print("  parameters: " + ", ".join(f"{k}={fmt(v)}" for k, v in params.items()))
+        if len(runs) <= 3:
+            for d in r["datasets"]:
+                err.print(f"    {escape(d['path']):<40} {str(tuple(d['shape'])):<14} {escape(d['unit'] or '')}")
+        else:
+            err.print(f"  {len(r['datasets'])} datasets")
+    if data["sweep"]:
+        err.print("  /sweep table present")
+
+
+# ------------------------------------------------------------------------------------ summary
+GroundTolOpt = Annotated[str | None, typer.Option("--ground-tolerance", help="stance tolerance: a length in m or 'N%' of each run's step height (default: the file's gait block, else 2%)")]
+GroundLineOpt = Annotated[float | None, typer.Option("--ground-line", help="a fixed ground line y (m)")]
+StanceDirOpt = Annotated[str | None, typer.Option("--stance-direction", help="+x or -x: stance also needs the foot to move that way")]
+
+
+def ground_rule(mechanism_text: str | None, tol: str | None, line: float | None, direction: str | None):
+    """One rule for every run of a file: the options, else the file's `gait` block, else 2 %."""
+    from horseleg_cli.analysis.gait import GroundRule
+
+    g = None
+    if mechanism_text:
+        try:
+            from horseleg_cli.spec.load import parse_spec
+
+            g = parse_spec(mechanism_text, "<stored mechanism>").spec.gait
+        except HorselegError:
+            g = None
+    tol = tol if tol is not None else (g.ground_tolerance if g else None)
+    line = line if line is not None else (g.ground_line if g else None)
+    direction = direction if direction is not None else (g.stance_direction if g else None)
+    try:
+        return GroundRule.parse(tol, ground_line=line, stance_direction=direction)
+    except ValueError as exc:
+        raise SpecError("--ground-tolerance", [("", str(exc))]) from None
+
+
+@app.command()
+@handle_errors
+def summary(
+    results: Annotated[Path, typer.Argument(help="results file (.h5)")],
+    ground_tolerance: GroundTolOpt = None,
+    ground_line: GroundLineOpt = None,
+    stance_direction: StanceDirOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Gait metrics per run over the last crank period [t_end - T, t_end)."""
+    from horseleg_cli.io.results import ResultsFile
+    from horseleg_cli.runs.summary import parameters, run_metrics
+
+    with ResultsFile(results) as rf:
+        rule = ground_rule(rf.mechanism_text, ground_tolerance, ground_line, stance_direction)
+        entries = []
+        for name in rf.run_names:
+            attrs = rf.run_attrs(name)
+            metrics, note = run_metrics(attrs, lambda p, n=name: rf.dataset(n, p), lambda p, n=name: rf.has(n, p), rule)
+            e = {"name": name, "status": attrs.get("status"), "parameters": parameters(attrs), "metrics": metrics}
+            if note:
+                e["note"] = note
+            entries.append(e)
+    if as_json:
+        emit_json(clean_json({"ground_rule": rule.describe(), "runs": entries}))
+    else:
+        print_run_table(entries, title=str(results), rule_text=rule.describe())
+
+
+# -------------------------------------------------------------------------------------- sweep
+@app.command()
+@handle_errors
+def sweep(
+    file: Annotated[Path, typer.Argument(help="mechanism YAML file")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="results file (.h5)")],
+    driver: Annotated[list[str] | None, typer.Option("--driver", help="NAME=VALUES: levels, numbers (file units) or start:stop:count")] = None,
+    l3: Annotated[str | None, typer.Option("--l3", help="shorthand for --driver L3=VALUES")] = None,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="PATH=V1,V2,...: sweep any numeric field")] = None,
+    jobs: Annotated[int, typer.Option("--jobs", min=1, help="parallel local processes")] = 1,
+    scheduler: Annotated[str | None, typer.Option("--scheduler", help="address of a Dask distributed scheduler")] = None,
+    analysis: Annotated[str | None, typer.Option(help="kinematic | inverse | dynamic (default: the file's)")] = None,
+    integrator: Annotated[str | None, typer.Option(help="integrator for dynamic runs")] = None,
+    dt: Annotated[float | None, typer.Option(help="time step, s")] = None,
+    t_end: Annotated[float | None, typer.Option("--t-end", help="end time, s")] = None,
+    ground_tolerance: GroundTolOpt = None,
+    ground_line: GroundLineOpt = None,
+    stance_direction: StanceDirOpt = None,
+    force: ForceOpt = False,
+    as_json: JsonOpt = False,
+) -> None:
+    """One run per combination of driver values and field overrides, into one results file."""
+    import numpy as np
+
+    from horseleg_cli.io.results import ResultsWriter, check_writable
+    from horseleg_cli.runs.execute import RunOptions
+    from horseleg_cli.runs.summary import flat_metrics, parameters
+    from horseleg_cli.runs.sweep import parse_axis, plan, run_all
+    from horseleg_cli.spec.load import read_text
+
+    text = read_text(file)
+    check_writable(output, force)
+    axes = [parse_axis("driver", d) for d in driver or []]
+    if l3 is not None:
+        axes.append(parse_axis("driver", f"L3={l3}"))
+    axes += [parse_axis("set", s) for s in set_ or []]
+    if not axes:
+        raise SpecError("sweep", [("", "nothing to sweep: give --l3, --driver NAME=VALUES or --set PATH=VALUES")])
+    options = RunOptions(analysis=analysis, t_end=t_end, dt=dt, integrator=integrator)
+    requests = plan(text, str(file), axes, options)
+    rule = ground_rule(text, ground_tolerance, ground_line, stance_direction)
+    entries: list[dict | None] = [None] * len(requests)
+    with ResultsWriter(output, mechanism_text=text, command=command_line(), software_version=__version__,
+                       force=force) as writer, ProgressBar(f"sweep of {len(requests)} runs", len(requests)) as bar:
+        def take(result) -> None:
+            writer.add_run(result.record)
+            entries[result.index] = summarise_record(result.record, rule)
+            if result.status == "error":
+                entries[result.index]["note"] = result.message
+            bar.advance()
+
+        run_all(requests, jobs=jobs, scheduler=scheduler, on_result=take)
+        columns: dict[str, list] = {"run": [e["name"] for e in entries], "status": [e["status"] for e in entries]}
+        param_keys = list(dict.fromkeys(k for e in entries for k in parameters({"parameters": e["parameters"]})))
+        for k in param_keys:
+            vals = [e["parameters"].get(k) for e in entries]
+            columns[k] = vals if any(isinstance(v, str) for v in vals) else [np.nan if v is None else v for v in vals]
+        flat = [flat_metrics(e["metrics"]) for e in entries]
+        for k in dict.fromkeys(k for f in flat for k in f):
+            columns[k] = [f.get(k, np.nan) for f in flat]
+        writer.set_sweep_table({k: np.asarray([("" if v is None else v) for v in col]) for k, col in columns.items()})
+    if as_json:
+        emit_json(clean_json({"output": str(output), "ground_rule": rule.describe(), "runs": entries}))
+    else:
+        print_run_table(entries, title=f"{file.name} -> {output}", rule_text=rule.describe())
+    failed = [e for e in entries if e["status"] != "ok"]
+    if failed:
+        err.print(f"[yellow]{len(failed)} of {len(entries)} runs did not finish:[/] " +
+                  ", ".join(f"{e['name']} ({e['status']})" for e in failed))
+
+
+def main() -> None:
+    app()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,125 @@
+"""Terminal output: rich on stderr for people, plain JSON on stdout for machines, and the one place
+that turns errors into messages and exit codes."""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import os
+import sys
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.markup import escape
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+from horseleg_cli.errors import ExitCode, HorselegError
+
+err = Console(stderr=True, highlight=False, soft_wrap=False)
+MAX_DETAIL_LINES = 18  # one screen
+
+
+def emit_json(obj: Any) -> None:
+    sys.stdout.write(json.dumps(obj, indent=2, default=_json_default, allow_nan=False) + "\n")
+    sys.stdout.flush()
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def clean_json(obj: Any) -> Any:
+    """NaN and infinities become null, so the JSON stays standard."""
+    if isinstance(obj, dict):
+        return {k: clean_json(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [clean_json(v) for v in obj]
+    if isinstance(obj, float | np.floating) and not math.isfinite(float(obj)):
+        return None
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return obj
+
+
+def report_error(exc: HorselegError) -> None:
+    lines = [exc.message, *exc.details]
+    if len(lines) > MAX_DETAIL_LINES:
+        more = len(lines) - MAX_DETAIL_LINES + 1
+        lines = [*lines[: MAX_DETAIL_LINES - 1], f"... and {more} more"]
+    err.print(f"[bold red]error:[/] {escape(lines[0])}")
+    for line in lines[1:]:
+        err.print(f"  {escape(line)}")
+
+
+def handle_errors(fn: Callable) -> Callable:
+    """Every command: HorselegError -> message + its exit code; anything else -> one line and
+    exit 1 (set HORSELEG_DEBUG=1 for the traceback)."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except typer.Exit:
+            raise
+        except HorselegError as exc:
+            report_error(exc)
+            raise typer.Exit(int(exc.exit_code)) from None
+        except KeyboardInterrupt:
+            err.print("[bold red]interrupted[/]")
+            raise typer.Exit(int(ExitCode.INTERRUPTED)) from None
+        except Exception as exc:  # a bug: say so briefly
+            if os.environ.get("HORSELEG_DEBUG"):
+                raise
+            err.print(f"[bold red]internal error:[/] {escape(type(exc).__name__)}: {escape(str(exc))}")
+            err.print("  this is a bug in horseleg; rerun with HORSELEG_DEBUG=1 for the traceback")
+            raise typer.Exit(int(ExitCode.INTERNAL)) from None
+
+    return wrapper
+
+
+class ProgressBar:
+    """A rich progress bar on stderr, only for runs long enough to want one and only on a terminal."""
+
+    def __init__(self, description: str, total: int, enabled: bool | None = None):
+        self.enabled = err.is_terminal if enabled is None else enabled
+        self.description, self.total = description, total
+        self._progress = None
+        self._task = None
+
+    def __enter__(self) -> ProgressBar:
+        if self.enabled:
+            self._progress = Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
+                                      TimeElapsedColumn(), TimeRemainingColumn(), console=err, transient=True)
+            self._progress.start()
+            self._task = self._progress.add_task(self.description, total=self.total)
+        return self
+
+    def update(self, done: int, total: int | None = None) -> None:
+        if self._progress is not None:
+            self._progress.update(self._task, completed=done, total=total or self.total)
+
+    def advance(self, step: int = 1) -> None:
+        if self._progress is not None:
+            self._progress.advance(self._task, step)
+
+    def __exit__(self, *exc) -> None:
+        if self._progress is not None:
+            self._progress.stop()
+
+
+def fmt(value: Any, digits: int = 4) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, float | np.floating):
+        if not math.isfinite(value):
+            return "-"
+        return f"{value:.{digits}g}"
+    return str(value)
