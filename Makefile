@@ -17,8 +17,8 @@ venv: $(STAMP)
 
 demo: $(STAMP)
 	@mkdir -p demo-output
-	$(BIN)/horseleg simulate mechanisms/theo_jansen.yaml -o demo-output/theo_jansen.h5 --force
-	$(BIN)/horseleg info demo-output/theo_jansen.h5
+	$(BIN)/horseleg simulate mechanisms/theo_jansen.yaml --analysis inverse -o demo-output/theo_jansen.h5 --force
+	$(BIN)/horseleg summary demo-output/theo_jansen.h5
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

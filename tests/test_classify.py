@@ -392,7 +392,8 @@ def _closure(pose, g, a, b, h):
 def test_closed_form_satisfies_loop_closure(lengths, branch):
     g, a, b, h = lengths
     arcs = input_arcs(g, a, b, h)
-    th2 = np.concatenate([np.linspace(lo, hi, 50) for lo, hi in arcs])
+    # interior samples: an arc's end is a toggle, where θ₂ itself is only known to round-off
+    th2 = np.concatenate([np.linspace(lo, hi, 52)[1:-1] for lo, hi in arcs])
     pose = fourbar_positions(g, a, b, h, th2, branch=branch)
     assert np.all(pose.feasible)
     assert np.max(_closure(pose, g, a, b, h)) < 1e-12

@@ -22,6 +22,7 @@ import pytest
 
 from horseleg_cli.core import constraints as C
 from horseleg_cli.core import kinematics as K
+from horseleg_cli.io.results import ResultsFile, write_results
 from horseleg_cli.model.compile import compile_model
 from horseleg_cli.runs.execute import RunRequest, execute
 from horseleg_cli.spec.load import load_spec
@@ -44,6 +45,13 @@ PATENT_POSE_180 = {  # the drawing, crank at 180 deg
     "foot": np.array([0.0, 0.0]),
 }
 MOVING = ("crank_pin", "elbow", "knee", "hip", "foot")
+BARS = [
+    ("crank_axle", "crank_pin", CRANK),
+    ("crank_pin", "elbow", PIN_ELBOW), ("elbow", "knee", ELBOW_KNEE), ("knee", "crank_pin", PIN_KNEE),
+    ("rocker2_axle", "elbow", ROCKER2),
+    ("rocker1_axle", "hip", ROCKER1),
+    ("hip", "knee", KNEE_HIP), ("knee", "foot", KNEE_FOOT), ("foot", "hip", HIP_FOOT),
+]
 
 # Foot path over one crank turn on the patent's branch (independent solution below, in cm):
 #   x from -0.0188 (crank at 183 deg) to 12.3870 (at 15 deg) -> stride 12.4058 cm;
@@ -115,7 +123,10 @@ def pose_on_branch(theta, signs):
     return {"crank_pin": A, "elbow": E, "knee": K, "hip": H, "foot": F}, np.minimum(h_elbow, h_hip)
 
 
-def continue_pose(pose, theta_from, theta_to, step=math.radians(0.5)):
+STEP = math.radians(0.5)
+
+
+def continue_pose(pose, theta_from, theta_to, step=STEP):
     """Carry a pose along the crank angle, taking at every small step the intersection nearest to
     the previous one (no branch assumed)."""
     n = max(1, int(math.ceil(abs(theta_to - theta_from) / step)))
@@ -202,15 +213,6 @@ def test_runs_a_full_turn_without_lockup(run):
     assert np.max(ds["constraint_violation"]) < 1e-10
 
 
-BARS = [
-    ("crank_axle", "crank_pin", CRANK),
-    ("crank_pin", "elbow", PIN_ELBOW), ("elbow", "knee", ELBOW_KNEE), ("knee", "crank_pin", PIN_KNEE),
-    ("rocker2_axle", "elbow", ROCKER2),
-    ("rocker1_axle", "hip", ROCKER1),
-    ("hip", "knee", KNEE_HIP), ("knee", "foot", KNEE_FOOT), ("foot", "hip", HIP_FOOT),
-]
-
-
 @pytest.mark.parametrize("a,b,length", BARS, ids=[f"{a}-{b}" for a, b, _ in BARS])
 def test_bar_lengths_kept_over_the_turn(run, a, b, length):
     _, ds = run
@@ -220,7 +222,8 @@ def test_bar_lengths_kept_over_the_turn(run, a, b, length):
 
 def test_ground_points_stay_put(run):
     _, ds = run
-    for name, xy in [("crank_axle", CRANK_AXLE), ("rocker1_axle", ROCKER1_AXLE), ("rocker2_axle", ROCKER2_AXLE)]:
+    fixed = {"crank_axle": CRANK_AXLE, "rocker1_axle": ROCKER1_AXLE, "rocker2_axle": ROCKER2_AXLE}
+    for name, xy in fixed.items():
         assert np.max(np.abs(ds[f"points/{name}/position"] - xy * CM)) < 1e-15
 
 
@@ -234,7 +237,8 @@ def test_pose_at_t0_is_on_the_patent_branch(run):
     for p in MOVING:
         assert np.hypot(*(ref[p] - closed[p])) < 1e-12
         assert np.hypot(*(ds[f"points/{p}/position"][0] - ref[p] * CM)) < 1e-8, p
-    for signs in [(-PATENT_SIGNS[0], *PATENT_SIGNS[1:]), (*PATENT_SIGNS[:2], -PATENT_SIGNS[2], PATENT_SIGNS[3])]:
+    s_elbow, s_knee, s_hip, s_foot = PATENT_SIGNS
+    for signs in [(-s_elbow, s_knee, s_hip, s_foot), (s_elbow, s_knee, -s_hip, s_foot)]:
         other, _ = pose_on_branch(0.0, signs)
         assert np.hypot(*(ds["points/foot/position"][0] - other["foot"] * CM)) > 1e-2  # > 1 cm off
 
@@ -263,3 +267,19 @@ def test_foot_stride_and_lift(run):
     # the simulated path, sampled every 2 mrad of crank, to within its sampling
     assert np.ptp(foot[:, 0]) / CM == pytest.approx(stride, abs=1e-4)
     assert np.ptp(foot[:, 1]) / CM == pytest.approx(lift, abs=1e-4)
+
+
+def test_foot_path_read_back_from_hdf5(run, tmp_path):
+    """The same check on what an HDF5 results file holds (the layout of CONTRACTS.md)."""
+    out, _ = run
+    path = tmp_path / "klann.h5"
+    write_results(path, mechanism_text=FILE.read_text(), command="test_klann", software_version="test",
+                  runs=[out.record])
+    with ResultsFile(path) as rf:
+        [name] = rf.run_names
+        assert rf.run_attrs(name)["status"] == "ok"
+        t = rf.dataset(name, "time")
+        foot = rf.dataset(name, "points/foot/position")
+        assert rf.unit(name, "points/foot/position") == "m"
+    pose, _ = pose_on_branch(2.0 * t, PATENT_SIGNS)
+    assert np.max(np.hypot(*(foot - pose["foot"] * CM).T)) < 1e-8

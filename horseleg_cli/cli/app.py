@@ -76,7 +76,11 @@ def validate(
 
     loaded = load_spec(file, [Override.parse(s) for s in set_ or []])
     model = compile_model(loaded)
-    q, f_ref = K.assemble_reference(model)
+    try:
+        q, f_ref = K.assemble_reference(model)
+    except HorselegError as exc:
+        exc.message = f"{file}: {exc.message}"
+        raise
     report = rank_report(model, q, f_ref)
     pins = model.pins.count
     out = {

@@ -215,10 +215,12 @@ def _check_branch(model, q_old, q_pred, q_new, sign, f, when: str, ratio: float 
 
 
 def initial_position(model, functions: DriverFunctions | None = None, t0: float = 0.0,
-                     settings: KinematicSettings = KinematicSettings()) -> np.ndarray:
-    """The assembled pose at time t0: reference assembly, then continuation of the drivers."""
+                     settings: KinematicSettings = KinematicSettings(),
+                     assembled: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """The assembled pose at time t0: reference assembly (or the one given), then continuation of
+    the drivers."""
     functions = functions or model.functions
-    q, f_ref = assemble_reference(model, settings)
+    q, f_ref = assembled if assembled is not None else assemble_reference(model, settings)
     f0 = functions.evaluate(t0)[0][0]
     return continue_drivers(model, q, f_ref, f0, settings)
 

@@ -19,7 +19,7 @@ from horseleg_cli.core import constraints as C
 from horseleg_cli.core import dynamics as D
 from horseleg_cli.core import kinematics as K
 from horseleg_cli.core.data import Trajectory
-from horseleg_cli.errors import HorselegError, NumericalError, RunInterrupted, SpecError
+from horseleg_cli.errors import ModelError, NumericalError, RunInterrupted, SpecError
 from horseleg_cli.io.results import RunRecord, run_name
 from horseleg_cli.model.compile import Model, compile_model
 from horseleg_cli.spec.load import LoadedSpec, Override, parse_spec
@@ -117,6 +117,11 @@ def execute(request: RunRequest, progress: Callable[[int, int], None] | None = N
     computed before the failure); spec and model errors raise."""
     loaded = parse_spec(request.text, request.file, request.overrides)
     model = compile_model(loaded)
+    try:
+        assembled = K.assemble_reference(model)
+    except ModelError as exc:  # say which file; the core does not know files
+        exc.message = f"{request.file}: {exc.message}"
+        raise
     functions, driver_attrs = resolve_drivers(model, loaded, request.drivers)
     opts = request.options
     a = model.analysis
@@ -136,12 +141,12 @@ def execute(request: RunRequest, progress: Callable[[int, int], None] | None = N
     gravity = a.gravity
     status, message, details, code = "ok", "", [], 0
     try:
+        q0 = K.initial_position(model, functions, float(times[0]), assembled=assembled)
         if analysis == "dynamic":
-            q0 = K.initial_position(model, functions, float(times[0]))
             qd0 = D.project_velocities(model, q0, model.qd_init, functions, float(times[0]))
             traj = D.forward_dynamics(model, times, q0, qd0, gravity, settings, functions, progress)
         else:
-            traj = K.solve_kinematics(model, times, functions, progress=progress)
+            traj = K.solve_kinematics(model, times, functions, progress=progress, q_start=q0)
     except (NumericalError, RunInterrupted) as exc:
         traj = exc.partial if exc.partial is not None else _empty(model)
         status, message, details = exc.status, exc.message, list(exc.details)

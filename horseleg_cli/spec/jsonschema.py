@@ -13,5 +13,5 @@ SCHEMA_ID = "https://horseleg.invalid/schema/mechanism-1.json"
 
 def mechanism_json_schema() -> dict:
     schema = MechanismSpec.model_json_schema()
-    return {"$schema": "https://json-schema.org/draft/2020-12/schema", "$id": SCHEMA_ID,
-            "title": "horseleg mechanism file (schema_version 1)", **schema}
+    head = {"$schema": "https://json-schema.org/draft/2020-12/schema", "$id": SCHEMA_ID}
+    return {**head, **schema, "title": "horseleg mechanism file (schema_version 1)"}

@@ -236,7 +236,7 @@ def check_names(spec: MechanismSpec) -> list[tuple[Path, str]]:
     for jname, joint in spec.joints.items():
         at = joint.point or jname
         if at not in points:
-            need_point(("joints", jname, "point" if joint.point else "type"), at, f"joint '{jname}'")
+            need_point(("joints", jname, "point") if joint.point else ("joints", jname), at, f"joint '{jname}'")
             continue
         for i, b in enumerate(joint.bodies):
             need_body(("joints", jname, "bodies", i), b, f"joint '{jname}'")

@@ -78,7 +78,8 @@ def load_yaml(text: str, file: str) -> tuple[Any, SourceMap]:
     except yaml.YAMLError as exc:  # reader errors: control characters, bad encoding
         raise YamlProblem(f"not a readable YAML text: {exc}") from None
     if node is None:
-        raise YamlProblem("the file is empty (expected a mapping with schema_version, points, bodies, ...)")
+        raise YamlProblem("the file holds no fields (it is empty or only comments); expected a mapping with "
+                          "schema_version, points, bodies, ...")
     if not isinstance(node, yaml.MappingNode):
         kind = "a list" if isinstance(node, yaml.SequenceNode) else "a single value"
         raise YamlProblem(f"the file holds {kind}, not a mapping of fields", *_mark(node))
