@@ -413,7 +413,6 @@ def test_branches_are_mirror_images_in_line_AQ():
     r = p.B - p.A
     refl = p.A + 2 * np.sum(r * e, axis=1)[:, None] * e - r
     np.testing.assert_allclose(refl, m.B, atol=1e-12)
-    assert np.all(p.B[th2 == math.pi / 2][:, 1] > 0) if np.any(th2 == math.pi / 2) else True
     assert fourbar_positions(g, a, b, h, math.pi / 2).B[0, 1] > 0  # open: B above the ground
 
 
@@ -470,8 +469,10 @@ def test_angle_series_three_points_convention():
            "R": np.array([[0.0, 1.0], [-1.0, -0.0], [0.0, -1.0]])}
     ang = angle_series(pts, ["P", "Q", "R"])
     np.testing.assert_allclose(ang, [math.pi / 2, math.pi, 3 * math.pi / 2])  # unwrapped over time
-    first = angle_series({k: v[1:] for k, v in pts.items()}, ["P", "Q", "R"])
-    assert first[0] == math.pi  # straight angle reads +π, never −π
+    # straight angle with signed zeros that make atan2 return −π: reads +π
+    flat = {"P": np.array([[1.0, -0.0]]), "Q": np.zeros((1, 2)), "R": np.array([[-1.0, -0.0]])}
+    assert math.atan2(1.0 * -0.0 - (-0.0) * -1.0, -1.0) == -math.pi
+    assert angle_series(flat, ["P", "Q", "R"])[0] == math.pi
     rev = angle_series({k: v[:1] for k, v in pts.items()}, ["R", "Q", "P"])
     assert rev[0] == pytest.approx(-math.pi / 2)
 
@@ -504,7 +505,6 @@ def test_loop_lengths_and_collinear_reduction():
     # parallelogram O2-F-E-C with D on C–O2 at its midpoint, moving
     O2 = np.zeros((11, 2))
     F = 3 * np.column_stack([np.cos(1 + t), np.sin(1 + t)])
-    C = np.tile([1.0, 0.0], (11, 1))
     C = np.column_stack([np.cos(-0.2 * t), np.sin(-0.2 * t)])
     E = F + C
     D = 0.5 * C
@@ -604,7 +604,7 @@ def test_classification_invariant_under_any_scaling(L, s):
     assume(min(abs(m) for m in margins) > 1e-9 * sum(L))  # away from tolerance ties
     scaled = tuple(s * x for x in L)
     assert _signature(scaled) == _signature(L)
-    # acos near ±1 turns round-off of 1e-16 into ~1e-6°
+    # μ ∝ √(T1·T2) near 0°: a Tᵢ that is 0 only up to round-off (1e-16) still moves μ by ~1e-6°
     assert transmission_angle_range(*scaled) == pytest.approx(transmission_angle_range(*L), abs=1e-5)
 
 

@@ -123,7 +123,7 @@ def cci(P1, r1, P2, r2, s):
     of P1->P2). Returns (X, h2, sin_gamma): h2 < 0 means no assembly; sin_gamma = sine of the angle
     between X->P1 and X->P2 (0 = singular dyad)."""
     d_vec = P2 - P1
-    d2 = np.sum(d_vec**2, axis=-1)
+    d2 = d_vec[..., 0] ** 2 + d_vec[..., 1] ** 2
     d = np.sqrt(d2)
     a = (r1**2 - r2**2 + d2) / (2 * d)
     h2 = r1**2 - a**2
@@ -181,9 +181,8 @@ def solve(x, theta, L3, branches):
     fy = perp(fx)
     G = J + sh(g["gu"])[..., None] * fx + sh(g["gv"])[..., None] * fy
     pts = dict(A=A, B=B, C=C, D=D, E=E, F=F, G=G, H=H, I=I, J=J)
-    margin = np.minimum.reduce([m_B, m_C, m_D, m_F, m_J])
-    h2min = np.minimum.reduce([q[k] for k in q])
-    return pts, margin, h2min
+    margins = dict(B=m_B, C=m_C, D=m_D, F=m_F, J=m_J)
+    return pts, margins, q
 
 
 # -------------------------------------------------------------------------------- angles
@@ -194,7 +193,7 @@ def ang(v):
 def ang3(P, Q, R):
     """Signed angle at Q from Q->P to Q->R (ccw positive), in (-pi, pi]."""
     u, v = P - Q, R - Q
-    return np.arctan2(u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0], np.sum(u * v, axis=-1))
+    return np.arctan2(u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0], u[..., 0] * v[..., 0] + u[..., 1] * v[..., 1])
 
 
 def rng_deg(a):
@@ -345,7 +344,12 @@ def events(y, dth):
     return stance
 
 
-def evaluate(x, branches, defs, n_theta=240, n_dense=6, detail=False):
+ALL_DYADS = ("B", "C", "D", "F", "J")
+ALL_LOOPS = ("parallelogram_1", "parallelogram_2", "foot")
+
+
+def evaluate(x, branches, defs, n_theta=240, n_dense=6, detail=False, gait=True, dyads=ALL_DYADS,
+             loops=ALL_LOOPS):
     """Cost per population member (S,) and, with detail, a dict of metrics for member 0."""
     x = np.atleast_2d(np.asarray(x, float).T).T if np.ndim(x) == 1 else np.asarray(x, float)
     if x.ndim == 1:
@@ -356,7 +360,9 @@ def evaluate(x, branches, defs, n_theta=240, n_dense=6, detail=False):
     dth = theta[1] - theta[0]
     L3 = l3_grid(g, n_dense)
     with np.errstate(all="ignore"):
-        pts, margin, h2min = solve(x, theta, L3, branches)
+        pts, margins, h2s = solve(x, theta, L3, branches)
+    margin = np.minimum.reduce([margins[k] for k in dyads])
+    h2min = np.minimum.reduce([h2s[k] for k in dyads])
     cost = np.zeros(S)
     # feasibility (all levels incl. dense)
     scale = (x[IDX["O2C"]] + x[IDX["AB"]])[:, None, None]
@@ -366,23 +372,26 @@ def evaluate(x, branches, defs, n_theta=240, n_dense=6, detail=False):
     # parallelogram flatness margins
     q1 = np.sin(ang3(pts["C"], np.broadcast_to(O2, pts["C"].shape), pts["F"]))
     q2 = np.sin(ang3(pts["I"], pts["F"], pts["J"]))
-    pm = np.minimum(np.abs(q1).min(axis=(1, 2)), np.abs(q2).min(axis=(1, 2)))
+    pm = np.abs(q1).min(axis=(1, 2))
+    if "J" in dyads:
+        pm = np.minimum(pm, np.abs(q2).min(axis=(1, 2)))
     cost += 2e4 * np.maximum(0.2 - np.nan_to_num(pm, nan=0.0), 0) ** 2
     # Table 2 (for loops with several candidate angle definitions, the best one per member)
     t2 = np.zeros(S)
     t2_out = {}
     fixed = {("three_bar", "beta"): ("O2", "B"), ("five_bar", "beta"): ("O2", "C")}
+    pts3 = {k: v[:, :3] for k, v in pts.items()}
     for key, spec in fixed.items():
-        c_, out_ = _t2_cost(angle_series(pts, spec), TABLE2[key])
+        c_, out_ = _t2_cost(angle_series(pts3, spec), TABLE2[key])
         t2 += c_
         t2_out[key] = out_
     chosen = {}
-    for loop in ("parallelogram_1", "parallelogram_2", "foot"):
+    for loop in loops:
         cands = ANGLE_CANDIDATES[loop] if defs is None else [defs[loop]]
         best, best_i, outs = None, None, []
         for i, (sa, sb) in enumerate(cands):
-            ca, oa = _t2_cost(angle_series(pts, sa), TABLE2[(loop, "alpha")])
-            cb, ob = _t2_cost(angle_series(pts, sb), TABLE2[(loop, "beta")])
+            ca, oa = _t2_cost(angle_series(pts3, sa), TABLE2[(loop, "alpha")])
+            cb, ob = _t2_cost(angle_series(pts3, sb), TABLE2[(loop, "beta")])
             c_ = ca + cb
             outs.append((oa, ob))
             if best is None:
@@ -398,6 +407,8 @@ def evaluate(x, branches, defs, n_theta=240, n_dense=6, detail=False):
         t2_out[(loop, "beta")] = {lev: tuple(np.choose(best_i, [o[1][lev][j] for o in outs]) for j in (0, 1))
                                   for lev in TABLE2[(loop, "beta")]}
     cost += t2
+    if not gait and not detail:
+        return np.nan_to_num(cost, nan=1e9, posinf=1e9)
     # gait at the three levels
     y = pts["G"][..., 1][:, :3]  # (S, 3, N)
     depth = O2[1] - y.min(-1)
@@ -449,29 +460,15 @@ def qualitative(pts, dth, lev=1, density=DENSITY):
     sp = np.linalg.norm(v, axis=-1)
     ac = np.linalg.norm(a, axis=-1)
     stance = events(y, dth)
-    # touchdown: index where stance begins (largest run). Use the first sample after a swing->stance edge
-    # that starts the longest stance run.
+    # touchdown / lift-off of the stance interval that holds the lowest sample
     S = y.shape[0]
-    td = np.zeros(S, int)
-    lo_ = np.zeros(S, int)
-    for s in range(S):
-        st = stance[s]
-        if st.all() or not st.any():
-            continue
-        k0 = int(np.argmin(st))  # a swing sample
-        r = np.roll(st, -k0)
-        best, bstart, cur, cstart = 0, 0, 0, 0
-        for i, b in enumerate(r):
-            if b:
-                if cur == 0:
-                    cstart = i
-                cur += 1
-                if cur > best:
-                    best, bstart = cur, cstart
-            else:
-                cur = 0
-        td[s] = (bstart + k0) % N
-        lo_[s] = (bstart + best + k0) % N
+    kmin = np.argmin(y, axis=-1)
+    idx = (kmin[:, None] + np.arange(N)[None, :]) % N
+    r = np.take_along_axis(stance, idx, axis=-1)  # r[:, 0] is the lowest sample (in stance)
+    after = np.argmax(~r, axis=-1)  # first swing sample after the minimum
+    before = np.argmax(~r[:, ::-1], axis=-1)  # swing samples counted back from the end
+    lo_ = (kmin + after) % N
+    td = (kmin - before) % N
     ix = np.arange(S)
     n10 = max(int(round(0.10 * N)), 1)
     n05 = max(int(round(0.05 * N)), 1)
@@ -482,9 +479,9 @@ def qualitative(pts, dth, lev=1, density=DENSITY):
     rise = (v_td - v_before) / (sp.mean(-1) + 1e-9)
     drop = (v_td - v_after) / (sp.mean(-1) + 1e-9)
     kmax = np.argmax(ac, axis=-1)
-    before = (td - kmax) % N  # samples from the peak to touchdown
-    acc_ok = (before >= 0) & (before <= n25)
-    acc_miss = np.where(acc_ok, 0.0, np.minimum(np.abs(before - n25 / 2), N - np.abs(before - n25 / 2)) / N)
+    lead = (td - kmax) % N  # samples from the peak to touchdown
+    acc_ok = lead <= n25
+    acc_miss = np.where(acc_ok, 0.0, np.minimum(np.abs(lead - n25 / 2), N - np.abs(lead - n25 / 2)) / N)
     one = {k: v[:, lev:lev + 1] for k, v in pts.items()}
     tau = energy_torque(one, dth, density)[:, 0]
     swing = ~stance
@@ -496,6 +493,64 @@ def qualitative(pts, dth, lev=1, density=DENSITY):
     pen = (np.maximum(0.05 - rise, 0) ** 2 * 10 + np.maximum(0.05 - drop, 0) ** 2 * 10 + acc_miss * 4
            + np.maximum(0.9 - frac_st, 0) ** 2 * 4 + np.maximum(0.8 - frac_sw, 0) ** 2 * 4
            + np.maximum(tau_st / tscale + 0.05, 0) ** 2 * 10 + np.maximum(-tau_sw / tscale + 0.05, 0) ** 2 * 10)
-    return dict(penalty=np.nan_to_num(pen, nan=10.0), rise=rise, drop=drop, acc_before=before / N,
+    return dict(penalty=np.nan_to_num(pen, nan=10.0), rise=rise, drop=drop, acc_before=lead / N,
                 acc_ok=acc_ok, tau_sw=tau_sw, tau_st=tau_st, frac_sw=frac_sw, frac_st=frac_st, td=td,
                 lo=lo_, speed=sp, acc=ac, tau=tau, stance=stance)
+
+
+# ------------------------------------------------------------------------------------ fitting
+BRANCHES_UPPER = dict(B=-1, C=+1)  # B left of O2 ... fixed by Table 2's beta_1 / beta_3 (see docs)
+STAGE1 = ["r", "AB", "L3min", "L3max", "O2C", "BC"]
+
+
+def fit_stage1():
+    """The 3-bar (crank, coupler, L3 min/max) and the upper triangle (B-C, O2-C) alone fix the
+    Table 2 rows beta_1 = [O2,B] and beta_3 = [O2,C]; fit them first (least squares, degrees)."""
+    from scipy.optimize import least_squares
+
+    theta = np.linspace(0, 2 * np.pi, 720, endpoint=False)
+    base = np.array([0.5 * (lo + hi) for lo, hi in BOUNDS])
+    ii = [IDX[n] for n in STAGE1]
+    br = dict(BRANCHES_UPPER, D=1, F=1, J=1)
+
+    def resid(z):
+        x = base.copy()
+        x[ii] = z
+        g = derived(x[:, None])
+        L3 = np.stack([g["L3min"], g["L3max"]], -1)
+        with np.errstate(all="ignore"):
+            pts, _, h2 = solve(x[:, None], theta, L3, br)
+        out = []
+        for key, spec in ((("three_bar", "beta"), ("O2", "B")), (("five_bar", "beta"), ("O2", "C"))):
+            a = angle_series(pts, spec)
+            for li, lev in enumerate(("min", "max")):
+                lo, hi = rng_deg(a[:, li])
+                out += [lo[0] - TABLE2[key][lev][0], hi[0] - TABLE2[key][lev][1]]
+        return np.nan_to_num(np.array(out), nan=100.0)
+
+    z0 = np.array([0.0246, 0.1627, 0.095, 0.165, 0.12, 0.115])
+    lb = [BOUNDS[i][0] for i in ii]
+    ub = [BOUNDS[i][1] for i in ii]
+    sol = least_squares(resid, z0, bounds=(lb, ub), x_scale=0.01)
+    return dict(zip(STAGE1, sol.x)), resid(sol.x)
+
+
+def make_objective(fixed, branches, defs, free, **kw):
+    base = np.array([0.5 * (lo + hi) for lo, hi in BOUNDS])
+    for n, v in fixed.items():
+        base[IDX[n]] = v
+    fi = [IDX[n] for n in free]
+
+    def full(Z):
+        Z = np.asarray(Z, float)
+        if Z.ndim == 1:
+            Z = Z[:, None]
+        X = np.repeat(base[:, None], Z.shape[1], axis=1)
+        X[fi] = Z
+        return X
+
+    def f(Z):
+        c = evaluate(full(Z), branches, defs, **kw)
+        return c if np.ndim(Z) > 1 else float(c[0])
+
+    return f, full

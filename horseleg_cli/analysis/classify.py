@@ -194,12 +194,20 @@ def grashof(g: float, a: float, b: float, h: float, *, eps: float | None = None)
 # transmission angle, feasible input range, toggle points
 
 
-def _cos_mu(g: float, a: float, b: float, h: float, cos_t: float) -> float:
-    return (h * h + b * b - a * a - g * g + 2.0 * a * g * cos_t) / (2.0 * h * b)
+def _T(g: float, a: float, b: float, h: float) -> tuple[float, float, float, float]:
+    return (g + h - a - b, b + g - a - h, b + h - a - g, g + a + b + h)
 
 
-def _clip1(x: float) -> float:
-    return min(1.0, max(-1.0, x))
+def _half_angle(x: float, tol: float = 1e-12) -> float | None:
+    """2·asin(√x), the angle t ∈ [0, π] with (1 − cos t)/2 = x; None if x is outside [0, 1] by > tol.
+
+    Every angle below is computed this way, from products of the Tᵢ, instead of acos of a cosine
+    built from squares: the cancellation then happens in the Tᵢ (exact for exact change points) and
+    the angles near 0 and 180° keep their accuracy.
+    """
+    if x < -tol or x > 1.0 + tol:
+        return None
+    return 2.0 * math.asin(math.sqrt(min(1.0, max(0.0, x))))
 
 
 def transmission_angle_range(g: float, a: float, b: float, h: float) -> tuple[float, float]:
@@ -207,37 +215,44 @@ def transmission_angle_range(g: float, a: float, b: float, h: float) -> tuple[fl
 
     cos μ rises with cos θ₂, so the extremes are at θ₂ = 0 (μ_min) and θ₂ = 180° (μ_max) when the input
     turns fully. Otherwise only θ₂ with |cos μ| ≤ 1 count, and the range is clipped at μ = 0° or 180°
-    (the input's toggle points). Branch-independent.
+    (the input's toggle points). Branch-independent. Computed as
+    (1 − cos μ(0))/2 = T1·T2/(4hb) and (1 + cos μ(π))/2 = T3·P/(4hb), P the perimeter.
     """
     g, a, b, h = _check_lengths(g, a, b, h)
-    c_hi = _clip1(_cos_mu(g, a, b, h, 1.0))
-    c_lo = _clip1(_cos_mu(g, a, b, h, -1.0))
-    return (math.degrees(math.acos(c_hi)), math.degrees(math.acos(c_lo)))
+    t1, t2, t3, p = _T(g, a, b, h)
+    mu_min = 2.0 * math.asin(math.sqrt(min(1.0, max(0.0, t1 * t2 / (4.0 * h * b)))))
+    mu_max = math.pi - 2.0 * math.asin(math.sqrt(min(1.0, max(0.0, t3 * p / (4.0 * h * b)))))
+    return (math.degrees(mu_min), math.degrees(mu_max))
 
 
-def _toggle_cosines(g: float, a: float, b: float, h: float) -> tuple[float, float]:
-    """cos θ₂ where μ = 0 and where μ = 180° (may lie outside [−1, 1])."""
-    c0 = (a * a + g * g - (h - b) ** 2) / (2.0 * a * g)
-    c180 = (a * a + g * g - (h + b) ** 2) / (2.0 * a * g)
-    return c0, c180
+def _mu_toggles(g: float, a: float, b: float, h: float) -> tuple[float | None, float | None]:
+    """θ₂ ∈ [0, π] where μ = 0 and where μ = 180° (None if never); the mirror −θ₂ holds too.
+
+    (1 − cos θ₂)/2 = −T1·T2/(4ag) at μ = 0 and (1 + cos θ₂)/2 = −T3·P/(4ag) at μ = 180°.
+    """
+    t1, t2, t3, p = _T(g, a, b, h)
+    t0 = _half_angle(-t1 * t2 / (4.0 * a * g))
+    t180 = _half_angle(-t3 * p / (4.0 * a * g))
+    return t0, None if t180 is None else math.pi - t180
 
 
 def input_arcs(g: float, a: float, b: float, h: float) -> list[tuple[float, float]]:
     """The input angles θ₂ that admit an assembly, as arcs [lo, hi] in radians (lo < hi).
 
-    Exact geometry (no ε): [(0, 2π)] for a fully turning input; one arc about 0 (as (−t, t)) or about
-    π (as (t, 2π − t)); or two mirror arcs (t₁, t₂) and (2π − t₂, 2π − t₁) with 0 < t₁ < t₂ < π, the
-    upper one first. Arc ends are the toggle points μ = 0° / 180°.
+    Exact geometry (no ε): [(0, 2π)] for a fully turning input (T3 ≥ 0 and T1·T2 ≥ 0); one arc about
+    0 (as (−t, t)) or about π (as (t, 2π − t)); or two mirror arcs (t₁, t₂) and (2π − t₂, 2π − t₁) with
+    0 < t₁ < t₂ < π, the upper one first. Arc ends are the toggle points μ = 0° / 180°.
     """
     g, a, b, h = _check_lengths(g, a, b, h)
-    c0, c180 = _toggle_cosines(g, a, b, h)
-    if c0 >= 1.0 and c180 <= -1.0:
+    t1, t2, t3, _ = _T(g, a, b, h)
+    if t3 >= 0.0 and t1 * t2 >= 0.0:
         return [(0.0, _TWO_PI)]
-    t_lo = math.acos(_clip1(c0))  # θ₂ ≥ t_lo (μ ≥ 0 boundary)
-    t_hi = math.acos(_clip1(c180))  # θ₂ ≤ t_hi (μ ≤ 180° boundary)
-    if c0 >= 1.0:
+    t0, t180 = _mu_toggles(g, a, b, h)
+    t_lo = 0.0 if t1 * t2 >= 0.0 or t0 is None else t0  # θ₂ ≥ t_lo: the μ = 0 boundary
+    t_hi = math.pi if t3 >= 0.0 or t180 is None else t180  # θ₂ ≤ t_hi: the μ = 180° boundary
+    if t1 * t2 >= 0.0:
         return [(-t_hi, t_hi)]
-    if c180 <= -1.0:
+    if t3 >= 0.0:
         return [(t_lo, _TWO_PI - t_lo)]
     return [(t_lo, t_hi), (_TWO_PI - t_hi, _TWO_PI - t_lo)]
 
@@ -247,11 +262,10 @@ def _deg_mod(theta: float) -> float:
     return 0.0 if d >= 360.0 - 1e-9 else d
 
 
-def _pm_angles_deg(c: float, tol: float = 1e-12) -> tuple[float, ...]:
-    """θ in [0, 360) with cos θ = c (both signs), or () if |c| > 1."""
-    if abs(c) > 1.0 + tol:
+def _pm_deg(t: float | None) -> tuple[float, ...]:
+    """(θ, −θ) as degrees in [0, 360), deduplicated; () for None."""
+    if t is None:
         return ()
-    t = math.acos(_clip1(c))
     return tuple(sorted({_deg_mod(t), _deg_mod(-t)}))
 
 
@@ -301,22 +315,18 @@ def toggle_angles(g: float, a: float, b: float, h: float, *, branch: int = 1) ->
     """Toggle and dead points of the four-bar, as input angles θ₂; see `ToggleAngles`."""
     g, a, b, h = _check_lengths(g, a, b, h)
     br = _branch(branch)
-    c0, c180 = _toggle_cosines(g, a, b, h)
-
-    def on_branch(r: float, sign: int) -> tuple[float, ...]:
-        # the point B = r·u must lie at distance b from Q: r² + g² − 2 r g cos θ₂ = b²
-        c = (r * r + g * g - b * b) / (2.0 * r * g)
-        if abs(c) > 1.0 + 1e-12:
-            return ()
-        return (_deg_mod(sign * math.acos(_clip1(c))),)
-
-    scale = g + a + b + h
-    folded = () if abs(a - h) <= 1e-12 * scale else on_branch(a - h, -br)
+    t1, t2, t3, p = _T(g, a, b, h)
+    t0, t180 = _mu_toggles(g, a, b, h)
+    # B = r·u at distance b from Q: (1 − cos θ₂)/2 = (b² − (r − g)²)/(4rg), factored with the Tᵢ
+    ext = _half_angle(t2 * (p - 2.0 * g) / (4.0 * (a + h) * g))
+    fold = None
+    if abs(a - h) > 1e-12 * p:
+        fold = _half_angle(-t1 * (p - 2.0 * a) / (4.0 * (a - h) * g))
     return ToggleAngles(
-        mu_0_deg=_pm_angles_deg(c0),
-        mu_180_deg=_pm_angles_deg(c180),
-        extended_deg=on_branch(a + h, br),
-        folded_deg=folded,
+        mu_0_deg=_pm_deg(t0),
+        mu_180_deg=_pm_deg(t180),
+        extended_deg=() if ext is None else (_deg_mod(br * ext),),
+        folded_deg=() if fold is None else (_deg_mod(-br * fold),),
         branch=br,
     )
 

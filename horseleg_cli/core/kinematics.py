@@ -34,7 +34,7 @@ Progress = Callable[[int, int], None]
 
 @dataclass(frozen=True)
 class KinematicSettings:
-    tolerance: float = 1e-12  # converged when every residual row is below this (m, or rad)
+    tolerance: float = 1e-13  # converged when every residual row is below this (m, or rad)
     assembly_tolerance: float = 1e-10  # the paper's ||Phi|| < 1e-10 for the initial assembly
     max_iterations: int = 30
     lockup_rcond: float = 1e-9  # relative, 1-norm estimate on the scaled Jacobian
@@ -254,10 +254,58 @@ def require_fully_driven(model) -> None:
         )
 
 
+class _ScaledLU:
+    """LU of the scaled Jacobian Js = Dr J Dc at one pose, used to solve J x = b, to estimate the
+    conditioning (lock-up) and to read the sign of det J (branch; Dr, Dc are positive)."""
+
+    def __init__(self, model, q: np.ndarray, f: np.ndarray):
+        self.J = C.jacobian(model, q[None])[0]
+        self.dr = row_scale(model, f)
+        self.dc = column_scale(model)
+        self.lu = DenseLU(self.dr[:, None] * self.J * self.dc[None, :])
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        return self.dc * self.lu.solve(self.dr * b)
+
+
+def _chord(model, q: np.ndarray, f: np.ndarray, lu: _ScaledLU, tol: float, max_iter: int):
+    """Newton iterations with a fixed (previous-step) Jacobian: cheap, linear convergence at a rate
+    of order h. Returns (q, iterations, converged)."""
+    fb = f[None]
+    for it in range(max_iter + 1):
+        r = C.residual(model, q[None], fb)[0]
+        err = scaled_residual_norm(model, r, f)
+        if err <= tol:
+            return q, it, True
+        if not np.isfinite(err) or it == max_iter:
+            return q, it, False
+        q = q - lu.solve(r)
+    return q, max_iter, False
+
+
+def _extrapolate(times: np.ndarray, Q: np.ndarray, k: int) -> np.ndarray:
+    """Quadratic Lagrange extrapolation of the positions to times[k] from the last three samples."""
+    t = times[k]
+    if k == 1:
+        return Q[0]
+    ts = times[max(0, k - 3) : k]
+    qs = Q[max(0, k - 3) : k]
+    w = np.ones(len(ts))
+    for i in range(len(ts)):
+        for j in range(len(ts)):
+            if i != j:
+                w[i] *= (t - ts[j]) / (ts[i] - ts[j])
+    return w @ qs
+
+
 def solve_kinematics(model, times: np.ndarray, functions: DriverFunctions | None = None,
                      settings: KinematicSettings = KinematicSettings(), progress: Progress | None = None,
-                     q_start: np.ndarray | None = None) -> Trajectory:
-    """Positions, velocities and accelerations at every time in `times`."""
+                     q_start: np.ndarray | None = None, chunk: int = 2048) -> Trajectory:
+    """Positions, velocities and accelerations at every time in `times`.
+
+    The positions are solved in time order (each Newton warm-started by extrapolation and iterated
+    with the previous step's factorised Jacobian, falling back to full Newton); velocities and
+    accelerations are then solved for all samples at once, in batches."""
     require_fully_driven(model)
     functions = functions or model.functions
     F, Fd, Fdd = functions.evaluate(times)
@@ -266,50 +314,68 @@ def solve_kinematics(model, times: np.ndarray, functions: DriverFunctions | None
     traj = Trajectory(times, Q, QD, QDD, F, Fd, Fdd)
     q = initial_position(model, functions, float(times[0]), settings) if q_start is None else q_start
     q, it, err = newton(model, q, F[0], settings.tolerance, settings.max_iterations)
-    sign = None
-    iterations = 0
+    iterations, full_newton = 0, 0
     every = max(1, N // 100)
     k = 0
     try:
+        lu = _ScaledLU(model, q, F[0])
+        sign = lu.lu.det_sign()
+        qd0 = lu.solve(C.velocity_rhs(model, F[:1], Fd[:1])[0])
         for k in range(N):
             if k > 0:
-                h = times[k] - times[k - 1]
-                q_pred = Q[k - 1] + h * QD[k - 1] + 0.5 * h * h * QDD[k - 1]
-                q, it, err = newton(model, q_pred, F[k], settings.tolerance, settings.max_iterations)
+                q_pred = _extrapolate(times, Q, k)
+                if k == 1:
+                    q_pred = Q[0] + (times[1] - times[0]) * qd0
+                q, it, ok = _chord(model, q_pred, F[k], lu, settings.tolerance, 8)
                 iterations += it
-                if not err <= settings.tolerance:
-                    J = C.jacobian(model, q[None])[0]
-                    raise LockupError(
-                        f"lock-up at t = {times[k]:.6g} s ({_describe_drivers(model, F[k])}): Newton did not "
-                        f"converge (residual {err:.3g})",
-                        details=[f"joints involved: {', '.join(involved_owners(model, J, F[k]))}"],
-                    )
-            J = C.jacobian(model, q[None])[0]
-            lu = DenseLU(J)
-            Js_rcond = DenseLU(row_scale(model, F[k])[:, None] * J * column_scale(model)[None, :]).rcond()
-            if Js_rcond < settings.lockup_rcond:
+                if not ok:
+                    full_newton += 1
+                    q, it, err = newton(model, q_pred, F[k], settings.tolerance, settings.max_iterations)
+                    iterations += it
+                    if not err <= settings.tolerance:
+                        J = C.jacobian(model, q[None])[0]
+                        raise LockupError(
+                            f"lock-up at t = {times[k]:.6g} s ({_describe_drivers(model, F[k])}): Newton did "
+                            f"not converge (residual {err:.3g})",
+                            details=[f"joints involved: {', '.join(involved_owners(model, J, F[k]))}"],
+                        )
+                lu = _ScaledLU(model, q, F[k])
+                _check_branch(model, Q[k - 1], q_pred, q, sign, F[k], f"stepping to t = {times[k]:.6g} s",
+                              settings.branch_ratio, lu.lu)
+            rc = lu.lu.rcond()
+            if rc < settings.lockup_rcond:
                 raise LockupError(
                     f"lock-up at t = {times[k]:.6g} s ({_describe_drivers(model, F[k])}): the constraint "
-                    f"Jacobian is singular (reciprocal condition {Js_rcond:.2g} < {settings.lockup_rcond:g})",
-                    details=[f"joints involved: {', '.join(involved_owners(model, J, F[k]))}"],
+                    f"Jacobian is singular (reciprocal condition {rc:.2g} < {settings.lockup_rcond:g})",
+                    details=[f"joints involved: {', '.join(involved_owners(model, lu.J, F[k]))}"],
                 )
-            if k == 0:
-                sign = lu.det_sign()
-            else:
-                _check_branch(model, Q[k - 1], q_pred, q, sign, F[k], f"stepping to t = {times[k]:.6g} s",
-                              settings.branch_ratio, lu)
-            qd = lu.solve(C.velocity_rhs(model, F[k : k + 1], Fd[k : k + 1])[0])
-            qdd = lu.solve(C.gamma(model, q[None], qd[None], F[k : k + 1], Fd[k : k + 1], Fdd[k : k + 1])[0])
-            Q[k], QD[k], QDD[k] = q, qd, qdd
+            Q[k] = q
             if progress is not None and (k % every == 0 or k == N - 1):
                 progress(k + 1, N)
+        k = N
+        solve_rates(model, traj, chunk)
     except NumericalError as exc:
+        solve_rates(model, traj, chunk, upto=k)
         exc.partial = traj.truncated(k)
         exc.partial.status, exc.partial.message, exc.partial.details = exc.status, exc.message, exc.details
         raise
     except KeyboardInterrupt:
+        solve_rates(model, traj, chunk, upto=k)
         partial = traj.truncated(k)
-        partial.status, partial.message = "interrupted", f"interrupted at t = {times[k]:.6g} s"
+        partial.status, partial.message = "interrupted", f"interrupted at t = {times[min(k, N - 1)]:.6g} s"
         raise RunInterrupted(partial.message, partial=partial) from None
-    traj.stats = {"newton_iterations": iterations}
+    traj.stats = {"newton_iterations": iterations, "full_newton_steps": full_newton}
     return traj
+
+
+def solve_rates(model, traj: Trajectory, chunk: int = 2048, upto: int | None = None) -> None:
+    """Velocities (Phi_q qd = -Phi_t) and accelerations (Phi_q qdd = gamma) of every sample, solved in
+    batches of `chunk` samples."""
+    N = len(traj) if upto is None else upto
+    for a in range(0, N, chunk):
+        b = min(N, a + chunk)
+        J = C.jacobian(model, traj.q[a:b])
+        vr = C.velocity_rhs(model, traj.f[a:b], traj.fd[a:b])
+        traj.qd[a:b] = np.linalg.solve(J, vr[..., None])[..., 0]
+        g = C.gamma(model, traj.q[a:b], traj.qd[a:b], traj.f[a:b], traj.fd[a:b], traj.fdd[a:b])
+        traj.qdd[a:b] = np.linalg.solve(J, g[..., None])[..., 0]

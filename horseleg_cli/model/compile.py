@@ -50,6 +50,10 @@ class UnitScales:
         return self.mass * self.length**2
 
 
+def _cross2(a: np.ndarray, b: np.ndarray) -> float:
+    return float(a[0] * b[1] - a[1] * b[0])
+
+
 def _frozen(a) -> np.ndarray:
     arr = np.array(a, dtype=float)
     arr.setflags(write=False)
@@ -319,7 +323,7 @@ class _Compiler:
                         self.fail((*path, "points"), f"triangle '{bname}': '{P}' and '{Q}' coincide")
                         continue
                     u /= un
-                    side = np.sign(np.cross(u, self.ref[R] - self.ref[P])) or 1.0
+                    side = np.sign(_cross2(u, self.ref[R] - self.ref[P])) or 1.0
                     x = (a * a + c * c - b * b) / (2 * a)
                     y = math.sqrt(max(c * c - x * x, 0.0)) * side
                     placed[Q] = placed[P] + a * u
@@ -330,7 +334,7 @@ class _Compiler:
                     e0, e1 = verts[k], verts[(k + 1) % 3]
                     mids.append(0.5 * (e0 + e1))
                     lens.append(float(np.hypot(*(e1 - e0))))
-                if min(lens) == 0 or abs(np.cross(verts[1] - verts[0], verts[2] - verts[0])) < 1e-12 * max(lens) ** 2:
+                if min(lens) == 0 or abs(_cross2(verts[1] - verts[0], verts[2] - verts[0])) < 1e-12 * max(lens) ** 2:
                     self.fail((*path, "points"), f"triangle '{bname}': its three points are collinear")
                     continue
                 rho = body.density * s.mass / s.length
@@ -362,8 +366,11 @@ class _Compiler:
         return self.ref[point] - self.com[body]
 
     def carrier(self, point: str) -> str:
-        """The body a point is reported on: the first moving body its joint lists, else the first
-        body carrying it, else the ground."""
+        """The body a point is reported on: the ground for ground points (they stay exactly where
+        the file puts them), else the first moving body its joint lists, else the first body
+        carrying it."""
+        if point in self.spec.ground:
+            return GROUND
         for jname, joint in self.spec.joints.items():
             if (joint.point or jname) == point:
                 for b in joint.bodies:
