@@ -78,6 +78,18 @@ class BranchJumpError(NumericalError):
         super().__init__(message, status="branch_jump", details=details, partial=partial)
 
 
+class UsageError(HorselegError):
+    """A command-line value that makes no sense (negative time step, unknown integrator, ...)."""
+
+    exit_code = ExitCode.USAGE
+
+
+class OutputPathError(HorselegError):
+    """The output's directory is missing or not writable."""
+
+    exit_code = ExitCode.INPUT_FILE
+
+
 class OutputExistsError(HorselegError):
     exit_code = ExitCode.OUTPUT_EXISTS
 

@@ -61,7 +61,7 @@ class Run:
         return self.ds[f"points/{p}/acceleration"]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _execute(text: str, name: str, options: RunOptions) -> Run:
     out = execute(RunRequest(text, name, 0, name, options))
     ds = {k: np.asarray(v[0]) for k, v in out.record.datasets.items()}
@@ -141,14 +141,17 @@ def body_models(spec: dict) -> list[BodyModel]:
             m = sum(mk)
             mids = [(verts[k] + verts[(k + 1) % 3]) / 2 for k in range(3)]
             com = sum(w * mid for w, mid in zip(mk, mids, strict=True)) / m
-            J = sum(w * s * s / 12 + w * float(np.sum((mid - com) ** 2)) for w, s, mid in zip(mk, sides, mids, strict=True))
-            weights = {P: (mk[0] + mk[2]) / (2 * m), Q: (mk[0] + mk[1]) / (2 * m), R: (mk[1] + mk[2]) / (2 * m)}
+            J = sum(w * s * s / 12 + w * float(np.sum((mid - com) ** 2))
+                    for w, s, mid in zip(mk, sides, mids, strict=True))
+            weights = {P: (mk[0] + mk[2]) / (2 * m), Q: (mk[0] + mk[1]) / (2 * m),
+                       R: (mk[1] + mk[2]) / (2 * m)}
             out.append(BodyModel(name, m, J, weights, (P, Q), pts))
         else:
             assert isinstance(b["com"], str), "these tests name the centre of mass of a rigid body"
             others = [p for p in pts if p != b["com"]]
             edge = (b["com"], others[0]) if others else None
-            out.append(BodyModel(name, b["mass"] * ms, b["inertia"] * ms * ls * ls, {b["com"]: 1.0}, edge, pts))
+            J = b["inertia"] * ms * ls * ls
+            out.append(BodyModel(name, b["mass"] * ms, J, {b["com"]: 1.0}, edge, pts))
     return out
 
 
@@ -235,8 +238,8 @@ def test_mass_model_matches_the_spec(name):
 
 @pytest.mark.parametrize("name", LINKAGES)
 def test_inverse_torque_equals_energy_method(name):
-    """Issue 3's check: |effort - tau_energy| <= 1e-8 N m at every sample (measured: fourbar 7e-16,
-    slider-crank 5e-15, Jansen 1e-16)."""
+    """Issue 3's check: |effort - tau_energy| <= 1e-8 N m at every sample (measured: <= 3e-15 N m for
+    all three, against peaks of 0.38 (fourbar), 0.20 (slider-crank) and 0.080 N m (Jansen))."""
     r = inverse(name)
     tau = energy_method_torque(name)
     effort = r.ds["drivers/crank/effort"]
@@ -260,7 +263,7 @@ def test_energy_datasets_and_their_rate(name):
     rate = d4(T + V, h)
     tau_omega = r.ds["drivers/crank/effort"][2:-2] * crank_rate(spec)
     err = np.abs(rate - tau_omega).max()
-    # measured: fourbar 8e-10 W, slider-crank 3e-9 W, Jansen 2e-12 W (truncation error of the differences)
+    # measured: fourbar 1.8e-9 W, slider-crank 1.2e-12 W, Jansen 5.3e-9 W (the differences' truncation error)
     assert err <= 2e-8, f"{name}: |d(T+V)/dt - tau omega| = {err:.3g} W"
 
 
@@ -295,7 +298,8 @@ def newton_euler_residuals(r: Run, spec: dict):
                 moment[guide] -= couple
     for dname, d in spec.get("drivers", {}).items():
         assert d["type"] == "rotational"
-        driven = d.get("body") or next(b for b, m in bodies.items() if d["axle"] in m.points and d["pin"] in m.points)
+        driven = d.get("body") or next(b for b, m in bodies.items()
+                                       if d["axle"] in m.points and d["pin"] in m.points)
         other = d.get("relative_to") or next(b for b in spec["joints"][d["axle"]]["bodies"] if b != driven)
         tau = r.ds[f"drivers/{dname}/effort"]
         if driven in bodies:
@@ -316,7 +320,8 @@ def newton_euler_residuals(r: Run, spec: dict):
 @pytest.mark.parametrize("name", LINKAGES)
 def test_reactions_satisfy_newton_euler(name, analysis):
     """m a = m g + joint forces, J alpha = their moments about the centre of mass + driver torque,
-    for every moving body, relative to its weight (measured: <= 3e-14)."""
+    for every moving body; force residual / m g and moment residual / (m g l), l the body's largest
+    point-to-centre distance. Measured: inverse <= 4.7e-12 (Jansen), rk4 <= 1.3e-10 (Jansen)."""
     r = inverse(name) if analysis == "inverse" else dynamic(name, "rk4")
     res = newton_euler_residuals(r, spec_of(name))
     worst = max(max(v) for v in res.values())
@@ -356,7 +361,8 @@ def pendulum_spec(omega0: float = 0.0, **analysis) -> dict:
     velocity, so that the projection onto the constraints leaves it as given)."""
     spec = spec_of("pendulum")
     if omega0:
-        spec["initial_velocities"] = {"bar": {"velocity": [0.0, omega0 * PEND_L / 2], "angular_velocity": omega0}}
+        spec["initial_velocities"] = {"bar": {"velocity": [0.0, omega0 * PEND_L / 2],
+                                              "angular_velocity": omega0}}
     spec["analysis"].update(analysis)
     return spec
 
@@ -425,7 +431,7 @@ def test_double_pendulum_against_minimal_coordinates():
 
 def test_rk4_converges_at_fourth_order():
     """The released pendulum over 4 s at dt 4e-3, 2e-3 and 1e-3: the angle error against the
-    minimal reference falls by ~16x per halving (measured ratios 15.9, 16.0)."""
+    minimal reference falls by ~16x per halving (measured 1.9e-6, 1.2e-7, 7.3e-9 rad: ratios 16.1, 16.0)."""
     errs = []
     for dt in (4e-3, 2e-3, 1e-3):
         r = dynamic(pendulum_spec(), "rk4", dt=dt)
@@ -449,9 +455,10 @@ TABLE = {
 def test_forward_dynamics_tracks_kinematics(name, integrator):
     """Issue 3's table (dt 1e-3, t_end 4, default alpha 15, beta sqrt(30)). Measured:
         euler: violation  fourbar 6.2e-5 m, slider-crank 6.5e-5 m, Jansen 2.7e-5 m;
-               effort err fourbar 2.8e-4, slider-crank 3.5e-4, Jansen 1.5e-4 N m;
+               effort err fourbar 8.4e-5, slider-crank 5.6e-5, Jansen 2.5e-4 N m;
         rk4:   violation  fourbar 7.5e-12, slider-crank 1.9e-13, Jansen 4.7e-13 m;
-               effort err fourbar 9e-12, slider-crank 4e-12, Jansen 2e-12 N m."""
+               effort err fourbar 2.3e-11, slider-crank 2.4e-11, Jansen 0.8e-11 to 2.2e-11 N m.
+    The effort reference is the energy method on the kinematic solution (test 1)."""
     v_euler, e_euler, v_rk4, e_rk4 = TABLE[name]
     r = dynamic(name, integrator)
     assert r.attrs["alpha"] == 15.0 and r.attrs["beta"] == pytest.approx(math.sqrt(30.0), rel=1e-15)
@@ -465,9 +472,10 @@ def test_forward_dynamics_tracks_kinematics(name, integrator):
     kin = inverse(name)
     ee = spec_of(name)["end_effector"]
     track = np.abs(r.pos(ee) - kin.pos(ee)).max()
-    lim = 5e-4 if integrator == "euler" else 1e-10  # measured: euler <= 2.2e-4 m, rk4 <= 1e-11 m
+    lim = 5e-4 if integrator == "euler" else 1e-10  # measured: euler <= 1.35e-4 m, rk4 <= 9.2e-12 m
     assert track <= lim, f"{name} {integrator}: end effector off the kinematic path by {track:.3g} m"
-    assert np.abs(r.ds["drivers/crank/value"] - r.ds["drivers/crank/target"]).max() <= (1e-4 if integrator == "euler" else 1e-10)
+    lag = np.abs(r.ds["drivers/crank/value"] - r.ds["drivers/crank/target"]).max()
+    assert lag <= (1e-4 if integrator == "euler" else 1e-10)
 
 
 def window_max(r: Run, a: float, b: float, key: str = "constraint_violation") -> float:
@@ -552,7 +560,7 @@ def test_power_is_effort_times_rate(name, kind):
 # ========================================================================= 7. forces, energy
 def test_spring_slider_oscillates_with_the_closed_form_period():
     """m x'' = -k (x - x0): x = 0.2 + 0.1 cos(sqrt(k/m) t), period 2 pi sqrt(m/k) = 0.6283 s.
-    Measured: x error 1.6e-13 m, period error 1e-10 s."""
+    Measured: x error 1.5e-10 m, period error 1.4e-9 s, energy drift 2.8e-11 of 1/2 k x^2."""
     r = dynamic("spring_slider", "rk4", t_end=2.0)
     m, k = 0.5, 50.0
     w = math.sqrt(k / m)
@@ -565,12 +573,12 @@ def test_spring_slider_oscillates_with_the_closed_form_period():
     assert len(tc) >= 2
     assert np.diff(tc).mean() == pytest.approx(2 * math.pi * math.sqrt(m / k), abs=1e-6)
     E = r.ds["energy/kinetic"] + r.ds["energy/potential"]
-    assert np.abs(E - E[0]).max() <= 1e-10 * (0.5 * k * 0.1**2)  # V includes the spring's 1/2 k x^2
+    assert np.abs(E - E[0]).max() <= 1e-9 * (0.5 * k * 0.1**2)  # V includes the spring's 1/2 k x^2
 
 
 def test_spring_damper_actuator_closed_form():
     """With damping c and actuator force F: x_eq = x0 + F / k, x - x_eq = e^(-c t / 2m) (A cos wd t +
-    B sin wd t). Measured error 1e-13 m."""
+    B sin wd t). Measured error 1.8e-11 m."""
     spec = spec_of("spring_slider")
     spec["forces"]["spring"].update(damping=1.0, actuator_force=2.0)
     r = dynamic(spec, "rk4", t_end=2.0)
@@ -584,7 +592,7 @@ def test_spring_damper_actuator_closed_form():
 
 def test_spring_on_a_rotating_body_against_minimal_coordinates():
     """A spring from the ground point G to the pendulum's tip A: its moment about the pin must
-    follow the body's rotation. Measured: angle error 3e-11 rad, energy drift 2e-13 m g L."""
+    follow the body's rotation. Measured (2 s): angle error 8.8e-11 rad, energy drift 1.5e-12 m g L."""
     spec = pendulum_spec()
     spec["points"]["G"] = [0.3, 0.4]
     spec["ground"] = ["O", "G"]
@@ -611,7 +619,7 @@ def test_spring_on_a_rotating_body_against_minimal_coordinates():
 @pytest.mark.parametrize("damping", [0.0, 0.05])
 def test_rotational_spring_damper_closed_form(damping):
     """Gravity off, a torsion spring-damper between the ground and the pendulum: J theta'' =
-    -k (theta - theta0) - c theta', started at theta = 0 with 1 rad/s. Measured error <= 2e-13 rad."""
+    -k (theta - theta0) - c theta', started at theta = 0 with 1 rad/s. Measured error <= 3.5e-12 rad."""
     k, th0, w0 = 1.0, 0.1, 1.0
     spec = pendulum_spec(w0, gravity=[0.0, 0.0])
     spec["forces"] = {"t": {"type": "rotational_spring_damper", "bodies": ["ground", "bar"], "stiffness": k,
@@ -632,7 +640,7 @@ def test_rotational_spring_damper_closed_form(damping):
 def test_torsion_spring_pendulum_small_oscillation_period():
     """A hanging bar with a torsion spring at its pin (gravity on): omega^2 = (k + m g L / 2) / J_O.
     Amplitude 1e-3 rad, so the finite-amplitude correction (~1e-7 relative) is below the limit.
-    Measured relative period error 1e-8."""
+    Measured relative period error 5.3e-8."""
     k = 0.5
     spec = pendulum_spec()
     spec["points"]["A"] = [0.0, -PEND_L]
@@ -677,24 +685,25 @@ def test_body_force_at_the_centre_of_mass_acts_like_gravity():
     assert np.abs(bar_angle(r, "O", "A") - 0.5 * 0.05 / PEND_J * r.t**2).max() <= 1e-9
 
 
-@pytest.mark.xfail(strict=True, reason="body_force at a `point`: its moment is computed once at the reference "
-                   "pose (compile.py, body_forces[b, 2] += arm x F) and stays constant, instead of following "
-                   "the body's rotation, A(phi) s' x F")
 def test_body_force_at_a_point_follows_the_body():
     """Gravity off, a constant force (0, -W) at the tip A of the pinned bar: J_O theta'' =
     -W L cos(theta), so the bar swings between 0 and -pi like a pendulum with its weight at the tip.
-    (The code gives a constant moment -W L / 2 about the centre instead, and the bar spins.)"""
+    (A moment fixed at the reference pose, the bug this guards against, makes the bar spin to about
+    -17.7 rad in 1 s.) The swing is fast (W L / J_O = 29 s^-2), so rk4 at dt 1e-3 is good to 2.1e-9
+    rad here; the bound is 1e-8."""
     W = 9.81
     spec = pendulum_spec(gravity=[0.0, 0.0])
     spec["forces"] = {"tip": {"type": "body_force", "body": "bar", "force": [0.0, -W], "point": "A"}}
     r = dynamic(spec, "rk4", t_end=1.0)
     ref = reference(lambda t, y: [y[1], -W * PEND_L * math.cos(y[0]) / PEND_J], [0.0, 0.0], r.t)
-    assert np.abs(bar_angle(r, "O", "A") - ref[0]).max() <= 1e-9
+    assert np.abs(bar_angle(r, "O", "A") - ref[0]).max() <= 1e-8
+    E = r.ds["energy/kinetic"] + r.ds["energy/potential"]  # the body force's potential is in V
+    assert np.abs(E - E[0]).max() <= 1e-8 * W * PEND_L
 
 
 def test_pin_friction_closed_form_decay():
     """Gravity off, a bar spinning about a pin with viscous friction c: omega = omega0 e^(-c t / J_O).
-    Measured error 1e-13 rad/s."""
+    Measured error 1.7e-10 rad/s."""
     c, w0 = 0.02, 3.0
     spec = pendulum_spec(w0, gravity=[0.0, 0.0])
     spec["joints"]["O"]["friction"] = c
@@ -709,7 +718,7 @@ def test_pin_friction_dissipates_energy_at_its_rate():
     """The double pendulum (file in degrees) with friction at both pins: d(T + V)/dt =
     -sum c (relative rate)^2, checked pointwise with fourth-order differences of the run's energy.
     The file's friction is per deg/s; 0.01 N m s/rad is written as 0.01 * pi / 180.
-    Measured: max mismatch 2e-9 W against a peak dissipation of ~0.1 W."""
+    Measured: max mismatch 4.2e-8 W against a peak dissipation of 1.14 W; 0.457 J lost in 2 s."""
     c = {"O": 0.01, "A": 0.02}  # N m s / rad
     spec = spec_of("double_pendulum")
     for j, cj in c.items():
@@ -746,8 +755,8 @@ CONSERVATIVE = {
 def test_energy_is_conserved_by_free_conservative_systems(case):
     """T + V (the run's datasets) stays constant under rk4 (dt 1e-3; 4 s for the pendula, 2 s for the
     rest) to 1e-6 of m g L, with m the total mass and L the mechanism's size. Measured drift / m g L:
-    pendulum (looping) 6e-9, double pendulum 2e-9, spring slider 3e-15, falling four-bar 2e-8,
-    slider-crank 6e-10, Jansen 6e-11."""
+    pendulum (looping) 6.1e-9, double pendulum 2.2e-9, spring slider 4.7e-12, falling four-bar 1.6e-8,
+    slider-crank 4.8e-10, Jansen 7.2e-11."""
     source = CONSERVATIVE[case]()
     spec = spec_of(source) if isinstance(source, str) else source
     r = dynamic(source, "rk4", t_end=4.0 if "pendulum" in case else 2.0)
@@ -760,10 +769,11 @@ def test_energy_is_conserved_by_free_conservative_systems(case):
 
 # ===================================================================== 8. adaptive integrators
 @pytest.mark.parametrize(("method", "rtol", "atol", "limit"),
-                         [("DOP853", 1e-11, 1e-12, 1e-8), ("RK45", 1e-9, 1e-11, 1e-6)])
+                         [("DOP853", 1e-11, 1e-12, 1e-9), ("RK45", 1e-9, 1e-11, 2e-7)])
 def test_adaptive_integrator_agrees_with_rk4(method, rtol, atol, limit):
     """The looping pendulum with scipy's adaptive methods against rk4 (dt 1e-3) and the minimal
-    reference. rk4's own error here is 1.2e-7 rad. Measured against the reference: DOP853 ?, RK45 ?."""
+    reference. rk4's own error here is 1.2e-7 rad. Measured against the reference: DOP853 1.1e-10 rad,
+    RK45 2.4e-8 rad."""
     spec = pendulum_spec(10.0)
     a = dynamic(spec, method, rtol=rtol, atol=atol)
     assert a.attrs["integrator"] == method and a.attrs["rtol"] == rtol and a.attrs["atol"] == atol

@@ -11,7 +11,7 @@ import h5py
 import numpy as np
 import pytest
 
-from horseleg_cli.errors import InputFileError, OutputExistsError, ResultsFileError
+from horseleg_cli.errors import InputFileError, OutputExistsError, OutputPathError, ResultsFileError
 from horseleg_cli.io import results as R
 from horseleg_cli.io.results import (
     FORMAT_VERSION,
@@ -328,7 +328,7 @@ def test_force_overwrites(tmp_path):
 def test_check_writable_other_failures(tmp_path):
     with pytest.raises(OutputExistsError, match="directory"):
         check_writable(tmp_path, force=True)
-    with pytest.raises(ResultsFileError, match="does not exist"):
+    with pytest.raises(OutputPathError, match="does not exist"):
         check_writable(tmp_path / "nodir" / "x.h5")
 
 

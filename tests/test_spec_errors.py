@@ -82,8 +82,12 @@ LEVELS_BASE = (
     BASE.replace("  rocker:\n    type: bar\n    points: [Q, B]\n    length: 0.30\n    density: 1.0\n", "")
     .replace("  B: {type: revolute, bodies: [coupler, rocker]}\n", "")
     .replace("  Q: {type: revolute, bodies: [ground, rocker]}\n", "")
-    .replace("drivers:\n", "drivers:\n" + LEVELS_DRIVER.replace("lo: 0.29, hi: 0.31", "lo: 0.29, mid: 0.30, hi: 0.31")
-             + "    level: mid\n")
+    .replace(
+        "drivers:\n",
+        "drivers:\n"
+        + LEVELS_DRIVER.replace("lo: 0.29, hi: 0.31", "lo: 0.29, mid: 0.30, hi: 0.31")
+        + "    level: mid\n",
+    )
 )
 
 
@@ -119,8 +123,16 @@ def assert_clean(res) -> None:
     assert res.exception is None or isinstance(res.exception, SystemExit), repr(res.exception)
 
 
-def expect_error(tmp_path: Path, monkeypatch, content: str | bytes | None, code: int, words=(),
-                 at: str | None = None, command: str = "simulate", extra=()) -> str:
+def expect_error(
+    tmp_path: Path,
+    monkeypatch,
+    content: str | bytes | None,
+    code: int,
+    words=(),
+    at: str | None = None,
+    command: str = "simulate",
+    extra=(),
+) -> str:
     """Write `content` to m.yaml (None: no file), run the command on it, check the exit code, the
     key words (case-insensitive), the location `m.yaml:<at>`, that nothing went to stdout, and that
     no output file appeared. Returns the flattened stderr."""
@@ -163,122 +175,235 @@ def test_base_is_valid(tmp_path, monkeypatch):
 def test_unknown_field_with_suggestion(tmp_path, monkeypatch):
     text = edit(BASE, "    density: 1.0\n  coupler:", "    densty: 1.0\n  coupler:")
     line = line_of(text, "densty")
-    expect_error(tmp_path, monkeypatch, text, SPEC, ["unknown field 'densty'", "did you mean 'density'"],
-                 at=f"{line}:{col_of(text, line, '1.0')}: bodies.crank.densty")
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        text,
+        SPEC,
+        ["unknown field 'densty'", "did you mean 'density'"],
+        at=f"{line}:{col_of(text, line, '1.0')}: bodies.crank.densty",
+    )
 
 
 def test_unknown_top_level_field(tmp_path, monkeypatch):
     text = BASE + "end_efector: B\n"
     line = line_of(text, "end_efector")
-    expect_error(tmp_path, monkeypatch, text, SPEC, ["unknown field 'end_efector'", "did you mean 'end_effector'"],
-                 at=f"{line}:")
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        text,
+        SPEC,
+        ["unknown field 'end_efector'", "did you mean 'end_effector'"],
+        at=f"{line}:",
+    )
 
 
 def test_unknown_body_with_suggestion(tmp_path, monkeypatch):
     text = edit(BASE, "bodies: [crank, coupler]", "bodies: [crank, couplr]")
     line = line_of(text, "couplr")
-    expect_error(tmp_path, monkeypatch, text, SPEC,
-                 ["joint 'A'", "body 'couplr'", "not in bodies", "did you mean 'coupler'"],
-                 at=f"{line}:{col_of(text, line, 'couplr')}: joints.A.bodies[1]")
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        text,
+        SPEC,
+        ["joint 'A'", "body 'couplr'", "not in bodies", "did you mean 'coupler'"],
+        at=f"{line}:{col_of(text, line, 'couplr')}: joints.A.bodies[1]",
+    )
 
 
 def test_unknown_point_with_suggestion(tmp_path, monkeypatch):
     text = edit(BASE, "    points: [Q, B]", "    points: [Q, BB]")
     line = line_of(text, "[Q, BB]")
-    expect_error(tmp_path, monkeypatch, text, SPEC,
-                 ["body 'rocker'", "point 'BB'", "not in points", "did you mean 'B'"],
-                 at=f"{line}:{col_of(text, line, 'BB')}: bodies.rocker.points[1]")
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        text,
+        SPEC,
+        ["body 'rocker'", "point 'BB'", "not in points", "did you mean 'B'"],
+        at=f"{line}:{col_of(text, line, 'BB')}: bodies.rocker.points[1]",
+    )
 
 
 def test_unknown_point_in_driver(tmp_path, monkeypatch):
     text = edit(BASE, "    pin: A", "    pin: AA")
     line = line_of(text, "pin: AA")
-    expect_error(tmp_path, monkeypatch, text, SPEC, ["driver 'crank' pin", "point 'AA'", "did you mean 'A'"],
-                 at=f"{line}:{col_of(text, line, 'AA')}: drivers.crank.pin")
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        text,
+        SPEC,
+        ["driver 'crank' pin", "point 'AA'", "did you mean 'A'"],
+        at=f"{line}:{col_of(text, line, 'AA')}: drivers.crank.pin",
+    )
 
 
-@pytest.mark.parametrize("what, old, new, first_needle, key", [
-    ("body", "  rocker:\n", "  crank:\n    type: bar\n    points: [O, A]\n    density: 1.0\n  rocker:\n",
-     "  crank:", "crank"),
-    ("point", "  B: [0.30417, 0.28428]\n", "  B: [0.30417, 0.28428]\n  A: [0.2, 0.0]\n", "  A: [0.10", "A"),
-])
-def test_name_defined_twice_is_a_duplicate_key_naming_both_lines(tmp_path, monkeypatch, what, old, new,
-                                                                 first_needle, key):
+@pytest.mark.parametrize(
+    "what, old, new, first_needle, key",
+    [
+        (
+            "body",
+            "  rocker:\n",
+            "  crank:\n    type: bar\n    points: [O, A]\n    density: 1.0\n  rocker:\n",
+            "  crank:",
+            "crank",
+        ),
+        (
+            "point",
+            "  B: [0.30417, 0.28428]\n",
+            "  B: [0.30417, 0.28428]\n  A: [0.2, 0.0]\n",
+            "  A: [0.10",
+            "A",
+        ),
+    ],
+)
+def test_name_defined_twice_is_a_duplicate_key_naming_both_lines(
+    tmp_path, monkeypatch, what, old, new, first_needle, key
+):
     text = edit(BASE, old, new)
     first = line_of(text, first_needle)
     second = line_of(text, f"  {key}:", first + 1)
     section = "bodies" if what == "body" else "points"
-    expect_error(tmp_path, monkeypatch, text, SPEC,
-                 [f"duplicate key '{key}'", f"in {section}", f"line {first}"], at=f"{second}:3")
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        text,
+        SPEC,
+        [f"duplicate key '{key}'", f"in {section}", f"line {first}"],
+        at=f"{second}:3",
+    )
 
 
-@pytest.mark.parametrize("old, new, first, second, where", [
-    ("units: {length: m, angle: deg, mass: kg}", "units: {length: m, angle: deg, length: mm}", "units:", "units:",
-     "in units"),
-    ("    length: 0.35\n", "    length: 0.35\n    length: 0.36\n", "length: 0.35", "length: 0.36",
-     "in bodies.coupler"),
-    ("analysis:\n", "analysis:\n  dt: 0.02\n", "dt: 0.02", "dt: 0.01", "in analysis"),
-    ("end_effector: B\n", "end_effector: B\nend_effector: A\n", "end_effector: B", "end_effector: A",
-     "the top level"),
-])
+@pytest.mark.parametrize(
+    "old, new, first, second, where",
+    [
+        (
+            "units: {length: m, angle: deg, mass: kg}",
+            "units: {length: m, angle: deg, length: mm}",
+            "units:",
+            "units:",
+            "in units",
+        ),
+        (
+            "    length: 0.35\n",
+            "    length: 0.35\n    length: 0.36\n",
+            "length: 0.35",
+            "length: 0.36",
+            "in bodies.coupler",
+        ),
+        ("analysis:\n", "analysis:\n  dt: 0.02\n", "dt: 0.02", "dt: 0.01", "in analysis"),
+        (
+            "end_effector: B\n",
+            "end_effector: B\nend_effector: A\n",
+            "end_effector: B",
+            "end_effector: A",
+            "the top level",
+        ),
+    ],
+)
 def test_duplicate_key_anywhere(tmp_path, monkeypatch, old, new, first, second, where):
     text = edit(BASE, old, new)
-    expect_error(tmp_path, monkeypatch, text, SPEC,
-                 ["duplicate key", where, f"first given at line {line_of(text, first)}"],
-                 at=f"{line_of(text, second)}:")
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        text,
+        SPEC,
+        ["duplicate key", where, f"first given at line {line_of(text, first)}"],
+        at=f"{line_of(text, second)}:",
+    )
 
 
 def test_missing_point_reported_at_every_use(tmp_path, monkeypatch):
     text = edit(BASE, "  B: [0.30417, 0.28428]\n", "")
     msg = expect_error(tmp_path, monkeypatch, text, SPEC, ["point 'B'", "not in points"])
-    for needle, path in [("[A, B]", "bodies.coupler.points[1]"), ("[Q, B]", "bodies.rocker.points[1]"),
-                         ("end_effector", "end_effector")]:
+    for needle, path in [
+        ("[A, B]", "bodies.coupler.points[1]"),
+        ("[Q, B]", "bodies.rocker.points[1]"),
+        ("end_effector", "end_effector"),
+    ]:
         assert f"m.yaml:{line_of(text, needle)}:" in msg and path in msg, (needle, msg)
 
 
 def test_missing_required_field(tmp_path, monkeypatch):
     text = edit(BASE, "    axle: O\n", "")
-    expect_error(tmp_path, monkeypatch, text, SPEC, ["missing required field 'axle'", "drivers.crank"],
-                 at=f"{line_of(text, 'type: rotational')}:")
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        text,
+        SPEC,
+        ["missing required field 'axle'", "drivers.crank"],
+        at=f"{line_of(text, 'type: rotational')}:",
+    )
 
 
 def test_negative_mass(tmp_path, monkeypatch):
     text = edit(BASE, "    density: 1.0\n  rocker:", "    density: -1.0\n  rocker:")
     line = line_of(text, "density: -1.0")
-    expect_error(tmp_path, monkeypatch, text, SPEC, ["greater than 0", "-1.0"],
-                 at=f"{line}:{col_of(text, line, '-1.0')}: bodies.coupler.density")
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        text,
+        SPEC,
+        ["greater than 0", "-1.0"],
+        at=f"{line}:{col_of(text, line, '-1.0')}: bodies.coupler.density",
+    )
 
 
 def test_negative_rigid_mass(tmp_path, monkeypatch):
-    text = edit(BASE, "  rocker:\n    type: bar\n    points: [Q, B]\n    length: 0.30\n    density: 1.0\n",
-                "  rocker:\n    type: rigid\n    points: [Q, B]\n    mass: -0.3\n    com: [0.35, 0.14]\n"
-                "    inertia: 0.002\n")
+    text = edit(
+        BASE,
+        "  rocker:\n    type: bar\n    points: [Q, B]\n    length: 0.30\n    density: 1.0\n",
+        "  rocker:\n    type: rigid\n    points: [Q, B]\n    mass: -0.3\n    com: [0.35, 0.14]\n"
+        "    inertia: 0.002\n",
+    )
     line = line_of(text, "mass: -0.3")
     expect_error(tmp_path, monkeypatch, text, SPEC, ["greater than 0"], at=f"{line}:")
     assert "bodies.rocker.mass" in flat(runner.invoke(app, ["validate", "m.yaml"]).stderr)
 
 
-@pytest.mark.parametrize("field, value", [("density", ".nan"), ("density", ".NaN"), ("length", ".nan"),
-                                          ("density", ".inf"), ("length", "-.inf"), ("density", "1e400")])
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("density", ".nan"),
+        ("density", ".NaN"),
+        ("length", ".nan"),
+        ("density", ".inf"),
+        ("length", "-.inf"),
+        ("density", "1e400"),
+    ],
+)
 def test_nan_and_infinite_values(tmp_path, monkeypatch, field, value):
     old = "    density: 1.0\n  rocker:" if field == "density" else "    length: 0.35\n"
     new = old.replace("1.0" if field == "density" else "0.35", value)
     text = edit(BASE, old, new)
     line = line_of(text, f"{field}: {value}")
-    expect_error(tmp_path, monkeypatch, text, SPEC, ["finite number"],
-                 at=f"{line}:{col_of(text, line, value)}: bodies.coupler.{field}")
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        text,
+        SPEC,
+        ["finite number"],
+        at=f"{line}:{col_of(text, line, value)}: bodies.coupler.{field}",
+    )
 
 
 def test_nan_point_coordinate(tmp_path, monkeypatch):
     text = edit(BASE, "  A: [0.10, 0.0]", "  A: [.nan, 0.0]")
-    expect_error(tmp_path, monkeypatch, text, SPEC, ["finite number", "points.A"], at=f"{line_of(text, '.nan')}:")
+    expect_error(
+        tmp_path, monkeypatch, text, SPEC, ["finite number", "points.A"], at=f"{line_of(text, '.nan')}:"
+    )
 
 
 def test_wrong_type_string_for_number(tmp_path, monkeypatch):
     text = edit(BASE, "    length: 0.30\n", "    length: long\n")
     line = line_of(text, "length: long")
-    expect_error(tmp_path, monkeypatch, text, SPEC, ["valid number", "'long'"],
-                 at=f"{line}:{col_of(text, line, 'long')}: bodies.rocker.length")
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        text,
+        SPEC,
+        ["valid number", "'long'"],
+        at=f"{line}:{col_of(text, line, 'long')}: bodies.rocker.length",
+    )
 
 
 def test_wrong_type_number_for_list(tmp_path, monkeypatch):
@@ -288,8 +413,14 @@ def test_wrong_type_number_for_list(tmp_path, monkeypatch):
 
 def test_unknown_body_type(tmp_path, monkeypatch):
     text = edit(BASE, "    type: bar\n    points: [Q, B]", "    type: rod\n    points: [Q, B]")
-    expect_error(tmp_path, monkeypatch, text, SPEC, ["rod", "bar", "triangle", "rigid"],
-                 at=f"{line_of(text, 'type: rod')}:")
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        text,
+        SPEC,
+        ["rod", "bar", "triangle", "rigid"],
+        at=f"{line_of(text, 'type: rod')}:",
+    )
 
 
 def test_schema_version_2(tmp_path, monkeypatch):
@@ -305,35 +436,70 @@ def test_schema_version_missing(tmp_path, monkeypatch):
 def test_triangle_inequality(tmp_path, monkeypatch):
     text = edit(JANSEN, "lengths: [41.5, 55.8, 40.1]", "lengths: [41.5, 155.8, 40.1]")
     line = line_of(text, "155.8")
-    expect_error(tmp_path, monkeypatch, text, SPEC, ["triangle 'upper'", "triangle inequality"],
-                 at=f"{line}:{col_of(text, line, '[41.5')}: bodies.upper.lengths")
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        text,
+        SPEC,
+        ["triangle 'upper'", "triangle inequality"],
+        at=f"{line}:{col_of(text, line, '[41.5')}: bodies.upper.lengths",
+    )
 
 
 def test_revolute_joint_on_a_body_that_does_not_carry_the_point(tmp_path, monkeypatch):
     text = edit(BASE, "bodies: [crank, coupler]", "bodies: [crank, rocker]")
     line = line_of(text, "bodies: [crank, rocker]")
-    expect_error(tmp_path, monkeypatch, text, SPEC,
-                 ["joint 'A'", "point 'A'", "body 'rocker'", "does not carry it"],
-                 at=f"{line}:{col_of(text, line, 'rocker')}: joints.A.bodies[1]")
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        text,
+        SPEC,
+        ["joint 'A'", "point 'A'", "body 'rocker'", "does not carry it"],
+        at=f"{line}:{col_of(text, line, 'rocker')}: joints.A.bodies[1]",
+    )
 
 
 def test_driver_with_both_function_and_level(tmp_path, monkeypatch):
-    text = edit(BASE, "drivers:\n", "drivers:\n" + LEVELS_DRIVER + "    level: lo\n"
-                "    function: {type: constant, value: 0.3}\n")
-    expect_error(tmp_path, monkeypatch, text, SPEC, ["either function or level", "not both"],
-                 at=f"{line_of(text, 'level: lo')}:12: drivers.lift.level", command="validate")
+    text = edit(
+        BASE,
+        "drivers:\n",
+        "drivers:\n" + LEVELS_DRIVER + "    level: lo\n    function: {type: constant, value: 0.3}\n",
+    )
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        text,
+        SPEC,
+        ["either function or level", "not both"],
+        at=f"{line_of(text, 'level: lo')}:12: drivers.lift.level",
+        command="validate",
+    )
 
 
 def test_level_not_in_levels(tmp_path, monkeypatch):
     text = edit(BASE, "drivers:\n", "drivers:\n" + LEVELS_DRIVER + "    level: high\n")
-    expect_error(tmp_path, monkeypatch, text, SPEC, ["level 'high'", "not in levels", "did you mean 'hi'"],
-                 at=f"{line_of(text, 'level: high')}:12: drivers.lift.level", command="validate")
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        text,
+        SPEC,
+        ["level 'high'", "not in levels", "did you mean 'hi'"],
+        at=f"{line_of(text, 'level: high')}:12: drivers.lift.level",
+        command="validate",
+    )
 
 
 def test_distance_driver_without_function_or_level(tmp_path, monkeypatch):
     text = edit(BASE, "drivers:\n", "drivers:\n" + LEVELS_DRIVER)
-    expect_error(tmp_path, monkeypatch, text, SPEC, ["driver 'lift'", "needs a function or a level"],
-                 at=f"{line_of(text, 'type: distance')}:", command="validate")
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        text,
+        SPEC,
+        ["driver 'lift'", "needs a function or a level"],
+        at=f"{line_of(text, 'type: distance')}:",
+        command="validate",
+    )
 
 
 # ------------------------------------------------------------------------------- model problems
@@ -352,7 +518,9 @@ def test_validate_reports_the_same_assembly_failure(tmp_path, monkeypatch):
 # ------------------------------------------------------------------------------- YAML problems
 @pytest.mark.parametrize("content", ["", "\n\n", "# only a comment\n# and another\n", "   \n  \n"])
 def test_empty_or_comments_only(tmp_path, monkeypatch, content):
-    expect_error(tmp_path, monkeypatch, content, SPEC, ["m.yaml", "empty or only comments", "expected a mapping"])
+    expect_error(
+        tmp_path, monkeypatch, content, SPEC, ["m.yaml", "empty or only comments", "expected a mapping"]
+    )
 
 
 @pytest.mark.parametrize("content", ["---\n", "~\n", "--- # nothing\n...\n"])
@@ -370,7 +538,9 @@ def test_yaml_syntax_error_has_line(tmp_path, monkeypatch):
 
 def test_bad_indentation(tmp_path, monkeypatch):
     text = edit(BASE, "    length: 0.30\n", "      length: 0.30\n")
-    expect_error(tmp_path, monkeypatch, text, SPEC, ["YAML syntax error"], at=f"{line_of(text, 'length: 0.30')}:")
+    expect_error(
+        tmp_path, monkeypatch, text, SPEC, ["YAML syntax error"], at=f"{line_of(text, 'length: 0.30')}:"
+    )
 
 
 def test_tab_indentation(tmp_path, monkeypatch):
@@ -378,14 +548,27 @@ def test_tab_indentation(tmp_path, monkeypatch):
     expect_error(tmp_path, monkeypatch, text, SPEC, ["YAML syntax error"], at=f"{line_of(text, 'Q: [0.40')}:")
 
 
-@pytest.mark.parametrize("content, kind", [("- a\n- b\n", "a list"), ("[1, 2, 3]\n", "a list"),
-                                           ("42\n", "a single value"), ("just words\n", "a single value")])
+@pytest.mark.parametrize(
+    "content, kind",
+    [
+        ("- a\n- b\n", "a list"),
+        ("[1, 2, 3]\n", "a list"),
+        ("42\n", "a single value"),
+        ("just words\n", "a single value"),
+    ],
+)
 def test_file_that_is_not_a_mapping(tmp_path, monkeypatch, content, kind):
     expect_error(tmp_path, monkeypatch, content, SPEC, [kind, "not a mapping"], at="1:1")
 
 
-@pytest.mark.parametrize("cut", ["  coupler:\n    type: bar\n    points: [A,", "joints:\n  O: {type: revolute, bod",
-                                 "  B: [0.30417, 0.2"])
+@pytest.mark.parametrize(
+    "cut",
+    [
+        "  coupler:\n    type: bar\n    points: [A,",
+        "joints:\n  O: {type: revolute, bod",
+        "  B: [0.30417, 0.2",
+    ],
+)
 def test_truncated_file(tmp_path, monkeypatch, cut):
     text = BASE[: BASE.index(cut) + len(cut)]
     msg = expect_error(tmp_path, monkeypatch, text, SPEC, [])
@@ -395,13 +578,24 @@ def test_truncated_file(tmp_path, monkeypatch, cut):
 def test_truncated_mid_mapping_reports_end_of_stream(tmp_path, monkeypatch):
     cut = "joints:\n  O: {type: revolute, bod"
     text = BASE[: BASE.index(cut) + len(cut)]
-    expect_error(tmp_path, monkeypatch, text, SPEC, ["YAML syntax error", "stream end"],
-                 at=f"{len(text.splitlines())}:")
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        text,
+        SPEC,
+        ["YAML syntax error", "stream end"],
+        at=f"{len(text.splitlines())}:",
+    )
 
 
 def test_control_character(tmp_path, monkeypatch):
-    expect_error(tmp_path, monkeypatch, edit(BASE, "name: fourbar", "name: four\x07bar"), SPEC,
-                 ["not a readable YAML text", "#x0007"])
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        edit(BASE, "name: fourbar", "name: four\x07bar"),
+        SPEC,
+        ["not a readable YAML text", "#x0007"],
+    )
 
 
 def test_merge_keys_rejected(tmp_path, monkeypatch):
@@ -419,28 +613,20 @@ def test_non_plain_mapping_key(tmp_path, monkeypatch):
     expect_error(tmp_path, monkeypatch, text, SPEC, ["plain names"], at=f"{line_of(text, '? [1, 2]')}:")
 
 
-@pytest.mark.xfail(strict=True, reason="bug: an unknown YAML tag (e.g. `name: !foo x`) raises "
-                   "yaml ConstructorError outside load_yaml's try, so it ends as 'internal error', exit 1")
 def test_unknown_yaml_tag(tmp_path, monkeypatch):
     text = edit(BASE, "name: fourbar", "name: !foo x")
     expect_error(tmp_path, monkeypatch, text, SPEC, ["tag"], at="2:")
 
 
-@pytest.mark.xfail(strict=True, reason="bug: `!!int x` makes the SafeConstructor raise ValueError "
-                   "(not caught): 'internal error', exit 1")
 def test_bad_explicit_tag_value(tmp_path, monkeypatch):
     text = edit(BASE, "    length: 0.30\n", "    length: !!int x\n")
     expect_error(tmp_path, monkeypatch, text, SPEC, [], at=f"{line_of(text, '!!int')}:")
 
 
-@pytest.mark.xfail(strict=True, reason="bug: a self-referencing alias (`a: &a [*a]`) recurses in "
-                   "source._build until RecursionError: 'internal error', exit 1")
 def test_recursive_alias(tmp_path, monkeypatch):
     expect_error(tmp_path, monkeypatch, BASE + "description: &a [*a]\n", SPEC, [])
 
 
-@pytest.mark.xfail(strict=True, reason="bug: a deeply nested flow list (2000 levels) hits "
-                   "RecursionError in PyYAML/_build: 'internal error', exit 1")
 def test_deeply_nested_value(tmp_path, monkeypatch):
     expect_error(tmp_path, monkeypatch, BASE + "description: " + "[" * 2000 + "]" * 2000 + "\n", SPEC, [])
 
@@ -452,7 +638,10 @@ def test_binary_garbage(tmp_path, monkeypatch):
 
 
 def test_png_header(tmp_path, monkeypatch):
-    data = b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\x00\x00\x00\x10\x00\x00\x00\x10\x08\x06\x00\x00\x00" + os.urandom(64)
+    data = (
+        b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\x00\x00\x00\x10\x00\x00\x00\x10\x08\x06\x00\x00\x00"
+        + os.urandom(64)
+    )
     expect_error(tmp_path, monkeypatch, data, FILE, ["m.yaml", "binary"])
 
 
@@ -489,45 +678,80 @@ def test_directory_given_as_file(tmp_path, monkeypatch):
 
 # ----------------------------------------------------------------------------- --set / --driver
 def test_bad_set_path_names_the_allowed_fields(tmp_path, monkeypatch):
-    msg = expect_error(tmp_path, monkeypatch, BASE, SPEC,
-                       ["--set bodies.crank.lenght", "no field", "did you mean 'length'", "allowed here"],
-                       extra=["--set", "bodies.crank.lenght=0.2"])
+    msg = expect_error(
+        tmp_path,
+        monkeypatch,
+        BASE,
+        SPEC,
+        ["--set bodies.crank.lenght", "no field", "did you mean 'length'", "allowed here"],
+        extra=["--set", "bodies.crank.lenght=0.2"],
+    )
     allowed = msg.split("allowed here:", 1)[1]
     for f in ("density", "length", "points", "type"):
         assert f in allowed, msg
 
 
 def test_bad_set_path_unknown_body(tmp_path, monkeypatch):
-    msg = expect_error(tmp_path, monkeypatch, BASE, SPEC, ["no field 'bodies.crnk'", "did you mean 'crank'"],
-                       extra=["--set", "bodies.crnk.length=0.2"])
+    msg = expect_error(
+        tmp_path,
+        monkeypatch,
+        BASE,
+        SPEC,
+        ["no field 'bodies.crnk'", "did you mean 'crank'"],
+        extra=["--set", "bodies.crnk.length=0.2"],
+    )
     assert all(b in msg.split("allowed here:", 1)[1] for b in ("coupler", "crank", "rocker")), msg
 
 
 def test_set_without_equals(tmp_path, monkeypatch):
-    expect_error(tmp_path, monkeypatch, BASE, SPEC, ["'bodies.crank.length'", "PATH=VALUE"],
-                 extra=["--set", "bodies.crank.length"])
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        BASE,
+        SPEC,
+        ["'bodies.crank.length'", "PATH=VALUE"],
+        extra=["--set", "bodies.crank.length"],
+    )
 
 
-@pytest.mark.parametrize("value, words", [("-0.2", ["greater than 0"]), ("abc", ["valid number", "'abc'"]),
-                                          (".nan", ["finite number"])])
+@pytest.mark.parametrize(
+    "value, words",
+    [("-0.2", ["greater than 0"]), ("abc", ["valid number", "'abc'"]), (".nan", ["finite number"])],
+)
 def test_bad_set_value_is_a_schema_error(tmp_path, monkeypatch, value, words):
-    expect_error(tmp_path, monkeypatch, BASE, SPEC, [*words, "bodies.crank.length"],
-                 extra=["--set", f"bodies.crank.length={value}"])
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        BASE,
+        SPEC,
+        [*words, "bodies.crank.length"],
+        extra=["--set", f"bodies.crank.length={value}"],
+    )
 
 
 def test_set_value_that_breaks_assembly(tmp_path, monkeypatch):
-    expect_error(tmp_path, monkeypatch, BASE, MODEL, ["does not assemble"],
-                 extra=["--set", "bodies.coupler.length=0.9"])
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        BASE,
+        MODEL,
+        ["does not assemble"],
+        extra=["--set", "bodies.coupler.length=0.9"],
+    )
 
 
 def test_set_value_validate(tmp_path, monkeypatch):
-    expect_error(tmp_path, monkeypatch, BASE, SPEC, ["schema_version", "got 2"], command="validate",
-                 extra=["--set", "schema_version=2"])
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        BASE,
+        SPEC,
+        ["schema_version", "got 2"],
+        command="validate",
+        extra=["--set", "schema_version=2"],
+    )
 
 
-@pytest.mark.xfail(strict=True, reason="bug: --set cannot reach a field inside an optional block the file "
-                   "left out (gait, forces, initial_velocities...): 'no field gait', and 'allowed here' lists only "
-                   "the keys present in the file, not the schema's fields")
 def test_set_inside_a_block_the_file_omits(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "m.yaml").write_text(BASE)
@@ -535,12 +759,15 @@ def test_set_inside_a_block_the_file_omits(tmp_path, monkeypatch):
     assert res.exit_code == 0, flat(res.stderr)
 
 
-@pytest.mark.parametrize("setting, words", [
-    ("crank", ["'crank'", "NAME=VALUE"]),
-    ("crnk=1", ["no driver named 'crnk'", "did you mean 'crank'", "drivers: crank"]),
-    ("crank=fast", ["driver 'crank'", "'fast'", "neither a number nor a level", "none declared"]),
-    ("=3", ["no driver named ''"]),
-])
+@pytest.mark.parametrize(
+    "setting, words",
+    [
+        ("crank", ["'crank'", "NAME=VALUE"]),
+        ("crnk=1", ["no driver named 'crnk'", "did you mean 'crank'", "drivers: crank"]),
+        ("crank=fast", ["driver 'crank'", "'fast'", "neither a number nor a level", "none declared"]),
+        ("=3", ["no driver named ''"]),
+    ],
+)
 def test_bad_driver_values(tmp_path, monkeypatch, setting, words):
     expect_error(tmp_path, monkeypatch, BASE, SPEC, words, extra=["--driver", setting])
 
@@ -549,27 +776,30 @@ def test_bad_driver_level_lists_the_levels(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "ok.yaml").write_text(LEVELS_BASE)
     assert runner.invoke(app, ["validate", "ok.yaml"]).exit_code == 0
-    expect_error(tmp_path, monkeypatch, LEVELS_BASE, SPEC, ["driver 'lift'", "'top'", "levels: lo, mid, hi"],
-                 extra=["--driver", "lift=top"])
+    expect_error(
+        tmp_path,
+        monkeypatch,
+        LEVELS_BASE,
+        SPEC,
+        ["driver 'lift'", "'top'", "levels: lo, mid, hi"],
+        extra=["--driver", "lift=top"],
+    )
 
 
-@pytest.mark.xfail(strict=True, reason="bug: --driver crank=nan reaches math.ceil(nan) in "
-                   "continue_drivers: 'internal error: ValueError', exit 1")
 def test_driver_value_nan(tmp_path, monkeypatch):
     expect_error(tmp_path, monkeypatch, BASE, SPEC, ["crank"], extra=["--driver", "crank=nan"])
 
 
-@pytest.mark.xfail(strict=True, reason="bug: --driver crank=inf reaches int(inf) in continue_drivers: "
-                   "'internal error: OverflowError', exit 1")
 def test_driver_value_inf(tmp_path, monkeypatch):
     expect_error(tmp_path, monkeypatch, BASE, SPEC, ["crank"], extra=["--driver", "crank=inf"])
 
 
 # ---------------------------------------------------------------------------------- fuzzing
-# Junk that mutations insert. '!' is left out on purpose: a YAML tag is a known bug (see
-# test_unknown_yaml_tag, xfail); put it back once that is fixed.
-JUNK = st.sampled_from(list(":-[]{},#&*|>'\"%@`?\t 0123456789.eE+xyz~") +
-                       ["\n", "  ", "\n  ", ": ", "- ", ".nan", ".inf", "null", "\x00", "\u00e9", "\x07", "\ufeff"])
+# Junk that mutations insert, YAML tags ('!') included.
+JUNK = st.sampled_from(
+    list(":-[]{},#&*|>'\"%@`?\t 0123456789.eE+xyz~!")
+    + ["\n", "  ", "\n  ", ": ", "- ", ".nan", ".inf", "null", "\x00", "\u00e9", "\x07", "\ufeff"]
+)
 MUTATION = st.tuples(st.sampled_from(["delete_line", "swap", "insert"]), st.floats(0, 1), JUNK)
 FUZZ_SOURCES = [BASE, JANSEN]
 
@@ -583,7 +813,7 @@ def mutate(text: str, mutations) -> str:
             text = "\n".join(lines)
         elif op == "swap" and len(text) > 2:
             k = min(int(where * (len(text) - 1)), len(text) - 2)
-            text = text[:k] + text[k + 1] + text[k] + text[k + 2:]
+            text = text[:k] + text[k + 1] + text[k] + text[k + 2 :]
         else:
             k = int(where * len(text))
             text = text[:k] + junk + text[k:]

@@ -344,6 +344,7 @@ def events(y, dth):
     return stance
 
 
+W = dict(t2=1.0, depth=1.0, duty=1.0, height=1.0, dip=1.0, qual=1.0)  # objective weights
 ALL_DYADS = ("B", "C", "D", "F", "J")
 ALL_LOOPS = ("parallelogram_1", "parallelogram_2", "foot")
 
@@ -406,7 +407,7 @@ def evaluate(x, branches, defs, n_theta=240, n_dense=6, detail=False, gait=True,
                                    for lev in TABLE2[(loop, "alpha")]}
         t2_out[(loop, "beta")] = {lev: tuple(np.choose(best_i, [o[1][lev][j] for o in outs]) for j in (0, 1))
                                   for lev in TABLE2[(loop, "beta")]}
-    cost += t2
+    cost += W["t2"] * t2
     if not gait and not detail:
         return np.nan_to_num(cost, nan=1e9, posinf=1e9)
     # gait at the three levels
@@ -417,17 +418,17 @@ def evaluate(x, branches, defs, n_theta=240, n_dense=6, detail=False, gait=True,
     for k in range(3):
         e_d = np.nan_to_num((depth[:, k] - DEPTH[k]) / (0.1 * DEPTH[k]), nan=50.0)
         e_f = np.nan_to_num((duty_s[:, k] - DUTY[k]) / 0.03, nan=50.0)
-        cost += np.minimum(e_d**2, 2500) + np.minimum(e_f**2, 2500)
+        cost += W["depth"] * np.minimum(e_d**2, 2500) + W["duty"] * np.minimum(e_f**2, 2500)
     # monotone step height / depth
-    cost += 50.0 * (np.maximum(height[:, 0] - height[:, 1], 0) + np.maximum(height[:, 1] - height[:, 2], 0)) / 0.01
+    cost += W["height"] * 50.0 * (np.maximum(height[:, 0] - height[:, 1], 0) + np.maximum(height[:, 1] - height[:, 2], 0)) / 0.01
     # other joints must not dip below the toe at the stance instant
     ylow = y.min(-1)
     for n in ("H", "J", "I", "F", "E", "D", "C"):
         dip = np.maximum(ylow + 0.005 - pts[n][..., 1][:, :3].min(-1), 0).sum(-1)
-        cost += 1e3 * np.nan_to_num(dip, nan=1.0)
+        cost += W["dip"] * 1e3 * np.nan_to_num(dip, nan=1.0)
     # qualitative at avg
     qual = qualitative(pts, dth, lev=1)
-    cost += 30.0 * qual["penalty"]
+    cost += W["qual"] * 30.0 * qual["penalty"]
     cost = np.nan_to_num(cost, nan=1e9, posinf=1e9)
     if not detail:
         return cost

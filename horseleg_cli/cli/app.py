@@ -34,8 +34,25 @@ ForceOpt = Annotated[bool, typer.Option("--force", help="overwrite an existing o
 SetOpt = Annotated[list[str] | None, typer.Option("--set", help="override a field: PATH=VALUE (e.g. bodies.crank.length=0.03)")]
 
 
-def command_line() -> str:
-    return "horseleg " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+def command_line(ctx: typer.Context) -> str:
+    """The command as typed; for in-process calls (tests, scripts) rebuilt from the parsed
+    parameters, since sys.argv then belongs to the host program."""
+    if Path(sys.argv[0]).name in ("horseleg", "__main__.py") and len(sys.argv) > 1 and sys.argv[1] == ctx.info_name:
+        return "horseleg " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    parts = [f"horseleg {ctx.info_name}"]
+    for key, value in ctx.params.items():
+        if value in (None, False, [], ()):
+            continue
+        flag = "--" + key.rstrip("_").replace("_", "-")
+        if isinstance(value, bool):
+            parts.append(flag)
+        elif isinstance(value, list | tuple):
+            parts += [f"{flag} {shlex.quote(str(v))}" for v in value]
+        elif key == "file":
+            parts.append(shlex.quote(str(value)))
+        else:
+            parts.append(f"{flag} {shlex.quote(str(value))}")
+    return " ".join(parts)
 
 
 def version_callback(value: bool) -> None:
@@ -116,6 +133,7 @@ def validate(
 @app.command()
 @handle_errors
 def simulate(
+    ctx: typer.Context,
     file: Annotated[Path, typer.Argument(help="mechanism YAML file")],
     output: Annotated[Path | None, typer.Option("-o", "--output", help="results file (default: <stem>.h5)")] = None,
     analysis: Annotated[str | None, typer.Option(help="kinematic | inverse | dynamic (default: the file's)")] = None,
@@ -141,12 +159,12 @@ def simulate(
     text = read_text(file)
     check_writable(out_path, force)
     options = RunOptions(analysis=analysis, t_end=t_end, dt=dt, integrator=integrator, alpha=alpha, beta=beta,
-                         rtol=rtol, atol=atol, linear_solver=linear_solver)
+                         rtol=rtol, atol=atol, linear_solver=linear_solver).validate()
     request = RunRequest(text, str(file), 0, file.stem, options, tuple(Override.parse(s) for s in set_ or []),
                          tuple(parse_driver_setting(d) for d in driver or []))
     with ProgressBar(f"simulating {file.name}", 1) as bar:
         outcome = execute(request, progress=bar.update)
-    with ResultsWriter(out_path, mechanism_text=text, command=command_line(), software_version=__version__,
+    with ResultsWriter(out_path, mechanism_text=text, command=command_line(ctx), software_version=__version__,
                        force=force) as writer:
         writer.add_run(outcome.record)
     entry = summarise_record(outcome.record)
@@ -263,8 +281,14 @@ StanceDirOpt = Annotated[str | None, typer.Option("--stance-direction", help="+x
 
 def ground_rule(mechanism_text: str | None, tol: str | None, line: float | None, direction: str | None):
     """One rule for every run of a file: the options, else the file's `gait` block, else 2 %."""
+    import math
+
     from horseleg_cli.analysis.gait import GroundRule
 
+    if direction is not None and direction not in ("+x", "-x"):
+        raise SpecError("--stance-direction", [("", f"must be +x or -x (got '{direction}')")])
+    if line is not None and not math.isfinite(line):
+        raise SpecError("--ground-line", [("", f"must be a finite height in m (got {line})")])
     g = None
     if mechanism_text:
         try:
@@ -315,6 +339,7 @@ def summary(
 @app.command()
 @handle_errors
 def sweep(
+    ctx: typer.Context,
     file: Annotated[Path, typer.Argument(help="mechanism YAML file")],
     output: Annotated[Path, typer.Option("-o", "--output", help="results file (.h5)")],
     driver: Annotated[list[str] | None, typer.Option("--driver", help="NAME=VALUES: levels, numbers (file units) or start:stop:count")] = None,
@@ -345,15 +370,15 @@ def sweep(
     check_writable(output, force)
     axes = [parse_axis("driver", d) for d in driver or []]
     if l3 is not None:
-        axes.append(parse_axis("driver", f"L3={l3}"))
+        axes.append(parse_axis("driver", f"L3={l3}", option="--l3"))
     axes += [parse_axis("set", s) for s in set_ or []]
     if not axes:
         raise SpecError("sweep", [("", "nothing to sweep: give --l3, --driver NAME=VALUES or --set PATH=VALUES")])
-    options = RunOptions(analysis=analysis, t_end=t_end, dt=dt, integrator=integrator)
+    options = RunOptions(analysis=analysis, t_end=t_end, dt=dt, integrator=integrator).validate()
     requests = plan(text, str(file), axes, options)
     rule = ground_rule(text, ground_tolerance, ground_line, stance_direction)
     entries: list[dict | None] = [None] * len(requests)
-    with ResultsWriter(output, mechanism_text=text, command=command_line(), software_version=__version__,
+    with ResultsWriter(output, mechanism_text=text, command=command_line(ctx), software_version=__version__,
                        force=force) as writer, ProgressBar(f"sweep of {len(requests)} runs", len(requests)) as bar:
         def take(result) -> None:
             writer.add_run(result.record)

@@ -47,9 +47,14 @@ def applied_forces(model, q: np.ndarray, qd: np.ndarray, gravity: np.ndarray) ->
     Q = np.zeros((B, nb, 3))
     Q[:, :, 0] = model.mass * gravity[0]
     Q[:, :, 1] = model.mass * gravity[1]
-    Q += model.body_forces
     Q = Q.reshape(B, -1)
     qe, qde = C.extend(model, q), C.extend(model, qd)
+    bf = model.body_forces
+    if bf.count:  # the force stays fixed in direction; its point turns with the body
+        arm = C.rotate(qe[:, bf.body, 2], bf.local)
+        F = np.broadcast_to(bf.force, arm.shape)
+        gen = np.concatenate([F, (C.cross(arm, F) + bf.torque)[..., None]], axis=-1)
+        Q += _scatter(model, B, bf.body, gen)
     sp = model.springs
     if sp.count:
         tension, u, arm_i, arm_j = _spring_state(model, qe, qde)
@@ -90,7 +95,8 @@ def _spring_state(model, qe, qde):
 
 
 def energies(model, q: np.ndarray, qd: np.ndarray, gravity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Kinetic and potential energy (B,), J. V: gravity, springs (1/2 k x^2), actuators (-F L)."""
+    """Kinetic and potential energy (B,), J. V: gravity, springs (1/2 k x^2), actuators (-F L),
+    constant body forces (-F . r_P; their constant torques do work but have no potential)."""
     Md = mass_diagonal(model)
     T = 0.5 * np.einsum("bn,n,bn->b", qd, Md, qd)
     B = q.shape[0]
@@ -106,6 +112,10 @@ def energies(model, q: np.ndarray, qd: np.ndarray, gravity: np.ndarray) -> tuple
     if to.count:
         rel = qe[:, to.bj, 2] - qe[:, to.bi, 2] - to.free_angle
         V = V + (0.5 * to.stiffness * rel**2).sum(axis=1)
+    bf = model.body_forces
+    if bf.count:
+        r_p = qe[:, bf.body, :2] + C.rotate(qe[:, bf.body, 2], bf.local)
+        V = V - (r_p * bf.force).sum(axis=(1, 2))
     return T, V
 
 
@@ -197,14 +207,33 @@ class EquationsOfMotion:
         return np.concatenate([y[n:], qdd])
 
 
-def project_velocities(model, q: np.ndarray, qd: np.ndarray, functions: DriverFunctions, t: float) -> np.ndarray:
-    """The velocity nearest qd (in the least-squares sense) that satisfies Phi_q qd = -Phi_t."""
+def project_velocities(model, q: np.ndarray, qd: np.ndarray, functions: DriverFunctions, t: float,
+                       given: np.ndarray | None = None) -> np.ndarray:
+    """Initial velocities consistent with the constraints, Phi_q qd = -Phi_t.
+
+    The constraints hold exactly. Within the motions they leave free, the components the file
+    gives (`given`) are met as closely as possible (least squares, angular rates weighted by the
+    mechanism's size); motions neither constrains is zero (minimum norm). Without given components
+    the result is the projection of qd onto the constraints."""
     if model.n_rows == 0:
         return qd.copy()
     f, fd, _ = functions.evaluate(t)
     J = C.jacobian(model, q[None])[0]
-    resid = J @ qd - C.velocity_rhs(model, f, fd)[0]
-    return qd - J.T @ np.linalg.lstsq(J @ J.T, resid, rcond=None)[0]
+    rhs = C.velocity_rhs(model, f, fd)[0]
+    given = np.zeros(len(qd), bool) if given is None else np.asarray(given, bool)
+    if not given.any():
+        resid = J @ qd - rhs
+        return qd - J.T @ np.linalg.lstsq(J @ J.T, resid, rcond=None)[0]
+    cs = np.ones(len(qd))
+    cs[2::3] = model.length_scale  # unknowns y = qd * cs: angular rates read in m/s at the mechanism's size
+    Js = J / cs
+    y_p = np.linalg.lstsq(Js, rhs, rcond=None)[0]  # satisfies the constraints (minimum norm)
+    _, sv, Vt = np.linalg.svd(Js)
+    rank = int(np.sum(sv > 1e-10 * sv[0])) if sv.size else 0
+    N = Vt[rank:].T  # the free motions
+    S = np.eye(len(qd))[given]
+    z = np.linalg.lstsq(S @ N, qd[given] * cs[given] - S @ y_p, rcond=None)[0] if N.size else np.zeros(0)
+    return (y_p + N @ z) / cs
 
 
 def forward_dynamics(model, times: np.ndarray, q0: np.ndarray, qd0: np.ndarray, gravity: np.ndarray,

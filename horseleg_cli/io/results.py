@@ -51,7 +51,7 @@ from typing import Any
 import h5py
 import numpy as np
 
-from horseleg_cli.errors import InputFileError, OutputExistsError, ResultsFileError
+from horseleg_cli.errors import InputFileError, OutputExistsError, OutputPathError, ResultsFileError
 
 __all__ = [
     "FORMAT",
@@ -229,7 +229,7 @@ def check_writable(path: str | os.PathLike, force: bool = False) -> Path:
     """Raise before any computation if ``path`` cannot be written. Returns it as a Path.
 
     OutputExistsError: it exists (and ``force`` is off), or it is a directory.
-    ResultsFileError: its directory is missing or not writable.
+    OutputPathError: its directory is missing or not writable.
     """
     p = Path(path)
     if p.is_dir():
@@ -238,9 +238,9 @@ def check_writable(path: str | os.PathLike, force: bool = False) -> Path:
         raise OutputExistsError(f"{p}: already exists; pass --force to overwrite it")
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
-        raise ResultsFileError(f"{p}: cannot write results: directory {parent} does not exist")
+        raise OutputPathError(f"{p}: cannot write results: directory {parent} does not exist")
     if not os.access(parent, os.W_OK | os.X_OK):
-        raise ResultsFileError(f"{p}: cannot write results: directory {parent} is not writable")
+        raise OutputPathError(f"{p}: cannot write results: directory {parent} is not writable")
     return p
 
 

@@ -60,6 +60,12 @@ def _frozen(a) -> np.ndarray:
     return arr
 
 
+def _frozen_bool(a) -> np.ndarray:
+    arr = np.array(a, dtype=bool)
+    arr.setflags(write=False)
+    return arr
+
+
 def _frozen_int(a) -> np.ndarray:
     arr = np.array(a, dtype=np.int64).reshape(-1)
     arr.setflags(write=False)
@@ -164,6 +170,21 @@ class TorsionFamily:
 
 
 @dataclass(frozen=True)
+class BodyForceFamily:
+    """Constant forces (global frame) applied at body-fixed points, and constant torques."""
+
+    body: np.ndarray
+    local: np.ndarray  # (k, 2) application point, body frame (zero: the centre of mass)
+    force: np.ndarray  # (k, 2) N
+    torque: np.ndarray  # (k,) N m
+    names: tuple[str, ...] = ()
+
+    @property
+    def count(self) -> int:
+        return len(self.body)
+
+
+@dataclass(frozen=True)
 class DriverInfo:
     name: str
     kind: str  # "rotational" | "distance"
@@ -196,6 +217,7 @@ class Model:
     inertia: np.ndarray  # (nb,)
     q_ref: np.ndarray  # (3 nb,) reference pose
     qd_init: np.ndarray  # (3 nb,) requested initial velocities (before projection)
+    qd_init_given: np.ndarray  # (3 nb,) bool: which components the file gives
     point_names: tuple[str, ...]
     point_body: np.ndarray  # (P,) carrying body, n_bodies for ground
     point_local: np.ndarray  # (P, 2) body-frame vector (global coordinates on the ground)
@@ -209,7 +231,7 @@ class Model:
     distance_drivers: DistanceDriverFamily
     springs: SpringFamily
     torsions: TorsionFamily
-    body_forces: np.ndarray  # (nb, 3) constant generalised force per body (fx, fy, torque about com)
+    body_forces: BodyForceFamily
     drivers: tuple[DriverInfo, ...]
     functions: DriverFunctions
     analysis: AnalysisDefaults
@@ -520,7 +542,7 @@ def compile_model(loaded: LoadedSpec) -> Model:
     sp = {k: [] for k in ("bi", "bj", "si", "sj", "stiffness", "damping", "free_length", "actuator")}
     sp_names, to_names = [], []
     to = {k: [] for k in ("bi", "bj", "stiffness", "damping", "free_angle")}
-    body_forces = np.zeros((len(c.body_names), 3))
+    bf = {k: [] for k in ("body", "local", "force", "torque", "names")}
     for fname, f in spec.forces.items():
         if isinstance(f, schema.SpringDamper):
             bodies = f.bodies or (c.carrier(f.points[0]), c.carrier(f.points[1]))
@@ -541,18 +563,21 @@ def compile_model(loaded: LoadedSpec) -> Model:
             to["free_angle"].append(f.free_angle * s.angle)
             to_names.append(fname)
         else:
-            b = bi_of[f.body]
-            F = np.array(f.force, float) * s.force
-            arm = (c.local_vector(f.body, f.point, ()) if f.point else np.zeros(2))
-            body_forces[b, :2] += F
-            body_forces[b, 2] += f.torque * s.torque + arm[0] * F[1] - arm[1] * F[0]
+            bf["body"].append(bi_of[f.body])
+            bf["local"].append(c.local_vector(f.body, f.point, ()) if f.point else np.zeros(2))
+            bf["force"].append(np.array(f.force, float) * s.force)
+            bf["torque"].append(f.torque * s.torque)
+            bf["names"].append(fname)
 
     # initial velocities
     qd_init = np.zeros(3 * len(c.body_names))
+    qd_given = np.zeros(3 * len(c.body_names), bool)
     for bname, iv in spec.initial_velocities.items():
         b = bi_of[bname]
         qd_init[3 * b : 3 * b + 2] = np.array(iv.velocity) * s.length
         qd_init[3 * b + 2] = iv.angular_velocity * s.angle
+        qd_given[3 * b : 3 * b + 2] = "velocity" in iv.model_fields_set
+        qd_given[3 * b + 2] = "angular_velocity" in iv.model_fields_set
 
     a = spec.analysis
     gravity = np.array(a.gravity, float) * s.length if a.gravity is not None else np.array([0.0, -STANDARD_GRAVITY])
@@ -606,6 +631,7 @@ def compile_model(loaded: LoadedSpec) -> Model:
         inertia=_frozen(inertia),
         q_ref=_frozen(q_ref),
         qd_init=_frozen(qd_init),
+        qd_init_given=_frozen_bool(qd_given),
         point_names=point_names,
         point_body=_frozen_int(point_body),
         point_local=_frozen(np.reshape(point_local, (-1, 2))),
@@ -619,7 +645,9 @@ def compile_model(loaded: LoadedSpec) -> Model:
         distance_drivers=distance_drivers,
         springs=springs,
         torsions=torsions,
-        body_forces=_frozen(body_forces),
+        body_forces=BodyForceFamily(_frozen_int(bf["body"]), _frozen(np.reshape(bf["local"], (-1, 2))),
+                                    _frozen(np.reshape(bf["force"], (-1, 2))), _frozen(bf["torque"]),
+                                    tuple(bf["names"])),
         drivers=tuple(drivers_out),
         functions=DriverFunctions(_frozen(np.reshape(abcwp, (-1, 5))), tuple(tables)),
         analysis=analysis,

@@ -19,7 +19,7 @@ from horseleg_cli.core import constraints as C
 from horseleg_cli.core import dynamics as D
 from horseleg_cli.core import kinematics as K
 from horseleg_cli.core.data import Trajectory
-from horseleg_cli.errors import ModelError, NumericalError, RunInterrupted, SpecError
+from horseleg_cli.errors import ModelError, NumericalError, RunInterrupted, SpecError, UsageError
 from horseleg_cli.io.results import RunRecord, run_name
 from horseleg_cli.model.compile import Model, compile_model
 from horseleg_cli.spec.load import LoadedSpec, Override, parse_spec
@@ -40,6 +40,28 @@ class RunOptions:
     rtol: float | None = None
     atol: float | None = None
     linear_solver: str = "auto"
+
+    def validate(self) -> RunOptions:
+        """Refuse values that make no sense, before anything runs (exit code 2)."""
+        from horseleg_cli.core.dynamics import INTEGRATORS
+
+        def positive(name: str, value: float | None) -> None:
+            if value is not None and not (math.isfinite(value) and value > 0):
+                raise UsageError(f"--{name.replace('_', '-')} must be a positive finite number (got {value})")
+
+        for name in ("t_end", "dt", "rtol", "atol"):
+            positive(name, getattr(self, name))
+        for name in ("alpha", "beta"):
+            v = getattr(self, name)
+            if v is not None and not (math.isfinite(v) and v >= 0):
+                raise UsageError(f"--{name} must be a finite number >= 0 (got {v})")
+        if self.analysis is not None and self.analysis not in ANALYSES:
+            raise UsageError(f"unknown --analysis '{self.analysis}' (allowed: {', '.join(ANALYSES)})")
+        if self.integrator is not None and self.integrator not in INTEGRATORS:
+            raise UsageError(f"unknown --integrator '{self.integrator}' (allowed: {', '.join(INTEGRATORS)})")
+        if self.linear_solver not in ("auto", "dense", "sparse"):
+            raise UsageError(f"unknown --linear-solver '{self.linear_solver}' (allowed: auto, dense, sparse)")
+        return self
 
     def given(self) -> dict[str, Any]:
         """The options the user set, for the run's attributes."""
@@ -102,6 +124,8 @@ def resolve_drivers(model: Model, loaded: LoadedSpec, settings: tuple[tuple[str,
                 allowed = ", ".join(d.levels) if d.levels else "none declared"
                 raise SpecError("--driver", [("", f"driver '{name}': '{value}' is neither a number nor a level "
                                               f"(levels: {allowed})")]) from None
+            if not math.isfinite(si):
+                raise SpecError("--driver", [("", f"driver '{name}': '{value}' is not a finite number")])
         functions = functions.with_constant(d.column, si)
         attrs[name] = si
         attrs[f"{name}_level"] = level if level is not None else ""
@@ -123,27 +147,26 @@ def execute(request: RunRequest, progress: Callable[[int, int], None] | None = N
         exc.message = f"{request.file}: {exc.message}"
         raise
     functions, driver_attrs = resolve_drivers(model, loaded, request.drivers)
-    opts = request.options
+    opts = request.options.validate()
     a = model.analysis
     analysis = opts.analysis or a.type
-    if analysis not in ANALYSES:
-        raise SpecError("--analysis", [("", f"unknown analysis '{analysis}' (allowed: {', '.join(ANALYSES)})")])
     period = period_of(model, functions)
-    t_end = opts.t_end or a.t_end or period or 1.0
-    dt = opts.dt or a.dt
+    t_end = _first(opts.t_end, a.t_end, period, 1.0)
+    dt = _first(opts.dt, a.dt)
     times = K.time_grid(t_end, dt)
     settings = D.DynamicSettings(
         integrator=opts.integrator or a.integrator,
         alpha=a.alpha if opts.alpha is None else opts.alpha,
         beta=(a.beta if opts.alpha is None else None) if opts.beta is None else opts.beta,
-        rtol=opts.rtol or a.rtol, atol=opts.atol or a.atol, linear_solver=opts.linear_solver,
+        rtol=_first(opts.rtol, a.rtol), atol=_first(opts.atol, a.atol), linear_solver=opts.linear_solver,
     )
     gravity = a.gravity
     status, message, details, code = "ok", "", [], 0
     try:
         q0 = K.initial_position(model, functions, float(times[0]), assembled=assembled)
         if analysis == "dynamic":
-            qd0 = D.project_velocities(model, q0, model.qd_init, functions, float(times[0]))
+            qd0 = D.project_velocities(model, q0, model.qd_init, functions, float(times[0]),
+                                       model.qd_init_given)
             traj = D.forward_dynamics(model, times, q0, qd0, gravity, settings, functions, progress)
         else:
             traj = K.solve_kinematics(model, times, functions, progress=progress, q_start=q0)
@@ -172,6 +195,11 @@ def execute(request: RunRequest, progress: Callable[[int, int], None] | None = N
         attrs["overrides"] = {o.path: o.value for o in request.overrides}
     record = RunRecord(run_name(request.index, request.label), attrs, datasets(model, traj, gravity))
     return RunOutcome(record, traj, model, status, message, details, code)
+
+
+def _first(*values):
+    """The first value that is given (not None); 0 is a value, not a default."""
+    return next(v for v in values if v is not None)
 
 
 def _empty(model: Model) -> Trajectory:

@@ -28,6 +28,7 @@ class Axis:
     kind: str
     name: str
     values: tuple
+    option: str = ""  # the option the user typed, for messages
 
     def label(self, value) -> str:
         return f"{self.name}={value}"
@@ -54,12 +55,12 @@ def expand_values(text: str, what: str) -> list:
     return out
 
 
-def parse_axis(kind: str, text: str) -> Axis:
-    option = "--driver" if kind == "driver" else "--set"
+def parse_axis(kind: str, text: str, option: str | None = None) -> Axis:
+    option = option or ("--driver" if kind == "driver" else "--set")
     if "=" not in text:
         raise SpecError(option, [("", f"'{text}' is not NAME=V1,V2,... (e.g. {'L3=min,max' if kind == 'driver' else 'bodies.crank.length=0.02,0.03'})")])
     name, values = text.split("=", 1)
-    return Axis(kind, name.strip(), tuple(expand_values(values, option)))
+    return Axis(kind, name.strip(), tuple(expand_values(values, option)), option)
 
 
 def combinations(axes: Sequence[Axis]) -> Iterator[tuple[tuple[Axis, object], ...]]:
@@ -77,13 +78,13 @@ def plan(text: str, file: str, axes: Sequence[Axis], options: RunOptions) -> lis
             continue
         if a.name not in drivers:
             names = list(drivers)
-            raise SpecError("--driver", [("", f"no driver named '{a.name}'{suggest(a.name, names)}; "
+            raise SpecError(a.option, [("", f"no driver named '{a.name}'{suggest(a.name, names)}; "
                                           f"drivers: {', '.join(names) or 'none'}")])
         d = drivers[a.name]
         for v in a.values:
             if isinstance(v, str) and v not in d.levels:
                 allowed = ", ".join(d.levels) if d.levels else "none declared"
-                raise SpecError("--driver", [("", f"driver '{a.name}' has no level '{v}'{suggest(v, d.levels)}; "
+                raise SpecError(a.option, [("", f"driver '{a.name}' has no level '{v}'{suggest(v, d.levels)}; "
                                               f"levels: {allowed}; or give numbers in the file's units")])
     for a in axes:  # every override value must give a valid file
         if a.kind == "set":

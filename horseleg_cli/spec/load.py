@@ -131,6 +131,9 @@ def apply_override(data: dict, ov: Override, file: str) -> None:
 def _child(node: Any, part: str | int, upto: tuple, ov: Override, file: str) -> Any:
     if isinstance(node, dict) and part in node:
         return node[part]
+    if isinstance(node, dict) and part in _allowed_fields(upto[:-1], node):
+        node[part] = {}  # an optional block the file leaves out, e.g. gait or analysis.baumgarte
+        return node[part]
     if isinstance(node, list) and isinstance(part, int) and -len(node) <= part < len(node):
         return node[part]
     _no_such_field(node, part, upto, ov, file)
@@ -138,11 +141,49 @@ def _child(node: Any, part: str | int, upto: tuple, ov: Override, file: str) -> 
 
 def _is_known_field(node: dict, parts: tuple) -> bool:
     """An optional field the file left out may still be set (e.g. analysis.dt)."""
-    return parts[-1] in _ALL_FIELDS
+    return parts[-1] in _allowed_fields(parts[:-1], node)
+
+
+_UNIONS = {"bodies": schema.Body, "joints": schema.Joint, "drivers": schema.Driver, "forces": schema.Force,
+           "function": schema.Function}
+
+
+def _allowed_fields(parent: tuple, node: dict) -> set[str]:
+    """The schema's field names at `parent` (a path of the file), so `--set` can reach fields the
+    file leaves out. Inside bodies/joints/drivers/forces and `function`, the member of the union is
+    the one the node's `type` names."""
+    from typing import get_args
+
+    model: Any = schema.MechanismSpec  # a pydantic class, or ("union", key, named)
+    for depth, part in enumerate(parent):
+        if isinstance(model, tuple):
+            _, key, named = model
+            model = ("union", key, True) if not named else (("union", "function", True) if part == "function" else None)
+        elif isinstance(model, type) and issubclass(model, BaseModel):
+            if depth == 0 and part in ("bodies", "joints", "drivers", "forces"):
+                model = ("union", part, False)
+            elif part == "function":
+                model = ("union", "function", True)
+            else:
+                field = model.model_fields.get(str(part))
+                ann = field.annotation if field is not None else None
+                found = [a for a in (ann, *get_args(ann)) if isinstance(a, type) and issubclass(a, BaseModel)]
+                model = found[0] if found else None
+        else:
+            return set()
+    if isinstance(model, tuple):
+        _, key, named = model
+        if not named:
+            return set()
+        members = get_args(get_args(_UNIONS[key])[0])
+        tag = node.get("type") if isinstance(node, dict) else None
+        chosen = [m for m in members if get_args(m.model_fields["type"].annotation)[0] == tag]
+        return set(chosen[0].model_fields) if chosen else set()
+    return set(model.model_fields) if isinstance(model, type) and issubclass(model, BaseModel) else set()
 
 
 def _no_such_field(node: Any, part: Any, upto: tuple, ov: Override, file: str) -> None:
-    options = sorted(str(k) for k in node) if isinstance(node, dict) else []
+    options = sorted({str(k) for k in node} | _allowed_fields(upto[:-1], node)) if isinstance(node, dict) else []
     if isinstance(node, list):
         options = [str(i) for i in range(len(node))]
     hint = suggest(str(part), options)
@@ -264,8 +305,9 @@ def check_names(spec: MechanismSpec) -> list[tuple[Path, str]]:
             if drv.function is None and drv.level is None:
                 problems.append((base, f"driver '{dname}' needs a function or a level"))
             if drv.level is not None and drv.level not in (drv.levels or {}):
+                declared = ", ".join(drv.levels or {}) or "none declared"
                 problems.append(((*base, "level"), f"level '{drv.level}' is not in levels"
-                                 f"{suggest(drv.level, drv.levels or {})}"))
+                                 f"{suggest(drv.level, drv.levels or {})} (levels: {declared})"))
             if drv.function is not None and drv.level is not None:
                 problems.append(((*base, "level"), "give either function or level, not both"))
     for fname, force in spec.forces.items():

@@ -77,6 +77,8 @@ def load_yaml(text: str, file: str) -> tuple[Any, SourceMap]:
         raise YamlProblem(f"YAML syntax error: {reason}") from None
     except yaml.YAMLError as exc:  # reader errors: control characters, bad encoding
         raise YamlProblem(f"not a readable YAML text: {exc}") from None
+    except RecursionError:
+        raise YamlProblem("the YAML nests too deeply") from None
     if node is None:
         raise YamlProblem("the file holds no fields (it is empty or only comments); expected a mapping with "
                           "schema_version, points, bodies, ...")
@@ -84,18 +86,35 @@ def load_yaml(text: str, file: str) -> tuple[Any, SourceMap]:
         kind = "a list" if isinstance(node, yaml.SequenceNode) else "a single value"
         raise YamlProblem(f"the file holds {kind}, not a mapping of fields", *_mark(node))
     constructor = yaml.constructor.SafeConstructor()
-    return _build(node, (), smap, constructor), smap
+    try:
+        return _build(node, (), smap, constructor, ()), smap
+    except yaml.MarkedYAMLError as exc:  # bad tags and tagged values, e.g. `!foo x` or `!!int x`
+        mark = exc.problem_mark or exc.context_mark
+        reason = exc.problem or exc.context or "invalid YAML value"
+        raise YamlProblem(f"YAML error: {reason}", *((mark.line + 1, mark.column + 1) if mark else ())) from None
+    except (ValueError, TypeError, OverflowError) as exc:
+        raise YamlProblem(f"YAML value cannot be read: {exc}") from None
 
 
-def _build(node: yaml.Node, path: Path, smap: SourceMap, constructor: yaml.constructor.SafeConstructor) -> Any:
+MAX_DEPTH = 40  # a mechanism file nests 5 or 6 levels; deeper is a mistake or an attack
+
+
+def _build(node: yaml.Node, path: Path, smap: SourceMap, constructor: yaml.constructor.SafeConstructor,
+           active: tuple[int, ...]) -> Any:
     smap.marks[path] = _mark(node)
+    if id(node) in active:
+        raise YamlProblem("a YAML alias refers to itself", *_mark(node))
+    if len(path) > MAX_DEPTH:
+        raise YamlProblem(f"the YAML nests deeper than {MAX_DEPTH} levels", *_mark(node))
+    if isinstance(node, yaml.MappingNode | yaml.SequenceNode):
+        active = (*active, id(node))
     if isinstance(node, yaml.MappingNode):
         out: dict[Any, Any] = {}
         first_seen: dict[Any, tuple[int, int]] = {}
         for key_node, value_node in node.value:
             if key_node.tag == "tag:yaml.org,2002:merge":
                 raise YamlProblem("YAML merge keys ('<<') are not supported", *_mark(key_node))
-            key = constructor.construct_object(key_node, deep=True)
+            key = _scalar(constructor, key_node)
             if not isinstance(key, str | int | float | bool) or key is None:
                 raise YamlProblem("mapping keys must be plain names", *_mark(key_node))
             key = str(key) if not isinstance(key, str) else key
@@ -107,8 +126,17 @@ def _build(node: yaml.Node, path: Path, smap: SourceMap, constructor: yaml.const
                 )
             first_seen[key] = _mark(key_node)
             smap.key_marks[(*path, key)] = _mark(key_node)
-            out[key] = _build(value_node, (*path, key), smap, constructor)
+            out[key] = _build(value_node, (*path, key), smap, constructor, active)
         return out
     if isinstance(node, yaml.SequenceNode):
-        return [_build(child, (*path, i), smap, constructor) for i, child in enumerate(node.value)]
-    return constructor.construct_object(node, deep=True)
+        return [_build(child, (*path, i), smap, constructor, active) for i, child in enumerate(node.value)]
+    return _scalar(constructor, node)
+
+
+def _scalar(constructor: yaml.constructor.SafeConstructor, node: yaml.Node) -> Any:
+    try:
+        return constructor.construct_object(node, deep=True)
+    except yaml.MarkedYAMLError as exc:
+        raise YamlProblem(f"YAML error: {exc.problem or 'unreadable value'}", *_mark(node)) from None
+    except (ValueError, TypeError, OverflowError, RecursionError) as exc:
+        raise YamlProblem(f"YAML value cannot be read ({type(exc).__name__}: {exc})", *_mark(node)) from None

@@ -1,0 +1,920 @@
+"""The `horseleg` command line: typer's CliRunner for most checks, a real subprocess for a few
+end-to-end ones (no traceback on stderr, stdout exactly one JSON document).
+
+Runs are kept short with --t-end / --dt; the ones that need gait metrics cover one crank period
+(T = pi s at 2 rad/s) at dt = 0.01 or 0.02.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import hashlib
+import json
+import math
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+import horseleg_cli
+from horseleg_cli.cli.app import app
+from horseleg_cli.errors import ExitCode
+
+ROOT = Path(__file__).resolve().parents[1]
+MECHANISMS = sorted((ROOT / "mechanisms").glob("*.yaml"))
+JANSEN = ROOT / "mechanisms" / "theo_jansen.yaml"
+FOURBAR = ROOT / "mechanisms" / "fourbar_crank_rocker.yaml"
+SCHEMA_FILE = ROOT / "horseleg.schema.json"
+CONTRACT_METRICS = (
+    "duty_factor",
+    "step_height",
+    "depth_below_pivot",
+    "stride_length",
+    "foot_speed_min",
+    "foot_speed_max",
+    "foot_acceleration_max",
+    "stance",
+    "ground_tolerance",
+)
+DRIVER_METRICS = ("effort_peak", "power_mean", "power_mean_positive")
+runner = CliRunner()
+
+
+def flat(s: str) -> str:
+    return " ".join(s.split())
+
+
+def invoke(*args, code: int = 0):
+    res = runner.invoke(app, [str(a) for a in args])
+    both = res.stdout + res.stderr
+    assert res.exit_code == code, f"exit {res.exit_code}, wanted {code}: {flat(res.stderr)}"
+    assert "Traceback" not in both and "internal error" not in both, both
+    assert res.exception is None or isinstance(res.exception, SystemExit), repr(res.exception)
+    return res
+
+
+def horseleg_exe() -> list[str]:
+    exe = Path(sys.executable).with_name("horseleg")
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "horseleg_cli"]
+
+
+def run_process(*args, cwd: Path) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k != "HORSELEG_DEBUG"}
+    env["COLUMNS"] = "200"
+    return subprocess.run(
+        [*horseleg_exe(), *map(str, args)], cwd=cwd, env=env, capture_output=True, text=True, timeout=120
+    )
+
+
+def spec_of(path: Path) -> dict:
+    return yaml.safe_load(path.read_text(encoding="utf-8"))
+
+
+def run_group(f: h5py.File) -> h5py.Group:
+    names = list(f["runs"])
+    assert len(names) == 1, names
+    return f["runs"][names[0]]
+
+
+def text_attr(v) -> str:
+    return v.decode() if isinstance(v, bytes) else str(v)
+
+
+# ------------------------------------------------------------------------------ shipped files
+@pytest.mark.parametrize("path", MECHANISMS, ids=[p.name for p in MECHANISMS])
+def test_every_shipped_file_validates(path):
+    res = invoke("validate", path)
+    assert res.stdout == ""
+    assert "valid" in res.stderr and "mobility" in res.stderr
+    out = json.loads(invoke("validate", path, "--json").stdout)
+    assert out["valid"] is True and out["file"] == str(path)
+    assert isinstance(out["mobility"], int) and out["mobility"] >= 1
+    assert out["mobility_after_drivers"] == 0, out  # every shipped file is fully driven
+    assert out["rank"] == out["constraint_rows"] == out["coordinates"], out
+    assert out["redundant_constraints"] == [] and out["warnings"] == []
+
+
+def test_there_are_shipped_files():
+    names = {p.name for p in MECHANISMS}
+    assert {"theo_jansen.yaml", "fourbar_crank_rocker.yaml", "slider_crank.yaml", "klann.yaml"} <= names
+
+
+@pytest.mark.parametrize("path", MECHANISMS, ids=[p.name for p in MECHANISMS])
+def test_every_shipped_file_points_editors_to_the_schema(path):
+    first = path.read_text(encoding="utf-8").splitlines()[0]
+    m = re.fullmatch(r"# yaml-language-server: \$schema=(\S+)", first)
+    assert m, first
+    assert (path.parent / m.group(1)).resolve() == SCHEMA_FILE.resolve()
+
+
+def test_schema_prints_the_shipped_json_schema():
+    res = invoke("schema")
+    assert res.stderr == ""
+    printed = json.loads(res.stdout)
+    assert printed == json.loads(SCHEMA_FILE.read_text(encoding="utf-8")), (
+        "horseleg.schema.json is stale: run `make schema`"
+    )
+    assert printed["$schema"].startswith("https://json-schema.org/")
+    assert {"schema_version", "points", "bodies"} <= set(printed["required"])
+
+
+# ---------------------------------------------------------------------------- simulate layout
+N_SHORT = 21  # --t-end 0.2 --dt 0.01
+
+
+@pytest.fixture(scope="module")
+def jansen_run(tmp_path_factory):
+    """`horseleg simulate theo_jansen.yaml --analysis kinematic -o j.h5` in a real process."""
+    cwd = tmp_path_factory.mktemp("jansen")
+    args = [
+        "simulate",
+        JANSEN,
+        "--analysis",
+        "kinematic",
+        "-o",
+        "j.h5",
+        "--t-end",
+        "0.2",
+        "--dt",
+        "0.01",
+        "--json",
+    ]
+    before = dt.datetime.now(dt.UTC).replace(microsecond=0)
+    proc = run_process(*args, cwd=cwd)
+    after = dt.datetime.now(dt.UTC)
+    return proc, cwd / "j.h5", before, after
+
+
+def test_simulate_process_is_clean(jansen_run):
+    proc, out, _, _ = jansen_run
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr
+    data = json.loads(proc.stdout)  # stdout is exactly one JSON document
+    assert data["output"] == "j.h5"
+    assert [r["name"] for r in data["runs"]] == ["0000_theo_jansen"]
+    assert data["runs"][0]["status"] == "ok" and data["runs"][0]["samples"] == N_SHORT
+    assert out.exists()
+    assert [p.name for p in out.parent.iterdir()] == ["j.h5"]  # no temporary file left
+
+
+def test_simulate_root_attributes(jansen_run):
+    _, out, before, after = jansen_run
+    with h5py.File(out, "r") as f:
+        a = dict(f.attrs)
+        assert text_attr(a["format"]) == "horseleg-results"
+        assert int(a["format_version"]) == 1
+        assert text_attr(a["software_version"]) == horseleg_cli.__version__
+        created = text_attr(a["created"])
+        assert re.fullmatch(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d(\.\d+)?(Z|\+00:00)", created), created
+        when = dt.datetime.fromisoformat(created.replace("Z", "+00:00"))
+        assert when.utcoffset() == dt.timedelta(0)
+        assert before - dt.timedelta(seconds=1) <= when <= after + dt.timedelta(seconds=1)
+        command = text_attr(a["command"])
+        assert command.startswith("horseleg simulate "), command
+        assert all(
+            s in command for s in ("theo_jansen.yaml", "--analysis kinematic", "-o j.h5", "--t-end 0.2")
+        )
+
+
+def test_simulate_stores_the_mechanism_verbatim(jansen_run):
+    _, out, _, _ = jansen_run
+    with h5py.File(out, "r") as f:
+        ds = f["input/mechanism"]
+        text = ds.asstr()[()]
+        assert text == JANSEN.read_text(encoding="utf-8")
+        assert text_attr(ds.attrs["sha256"]) == hashlib.sha256(JANSEN.read_bytes()).hexdigest()
+
+
+def test_simulate_run_layout(jansen_run):
+    _, out, _, _ = jansen_run
+    spec = spec_of(JANSEN)
+    with h5py.File(out, "r") as f:
+        assert list(f["runs"]) == ["0000_theo_jansen"]
+        run = f["runs/0000_theo_jansen"]
+        at = run.attrs
+        assert text_attr(at["analysis"]) == "kinematic" and text_attr(at["status"]) == "ok"
+        assert float(at["dt"]) == 0.01 and float(at["t_end"]) == 0.2
+        t = run["time"][()]
+        assert t.shape == (N_SHORT,) and t[0] == 0.0 and t[-1] == pytest.approx(0.2, abs=1e-15)
+        assert set(run["bodies"]) == set(spec["bodies"])
+        for b in spec["bodies"]:
+            for k in ("q", "qd", "qdd"):
+                assert run[f"bodies/{b}/{k}"].shape == (N_SHORT, 3), (b, k)
+        assert set(run["points"]) == set(spec["points"])  # every named point, ground included
+        for p in spec["points"]:
+            for k in ("position", "velocity", "acceleration"):
+                assert run[f"points/{p}/{k}"].shape == (N_SHORT, 2), (p, k)
+        assert set(spec["ground"]) <= set(run["points"])
+        for g in spec["ground"]:  # mm in the file, m in the results; fixed
+            pos = run[f"points/{g}/position"][()]
+            np.testing.assert_allclose(
+                pos, np.tile(np.array(spec["points"][g]) * 1e-3, (N_SHORT, 1)), atol=1e-12
+            )
+            np.testing.assert_array_equal(run[f"points/{g}/velocity"][()], 0.0)
+        value = run["drivers/crank/value"][()]
+        assert value.shape == (N_SHORT,)
+        np.testing.assert_allclose(value, 2.0 * t, atol=1e-9)  # rad, at 2 rad/s from 0
+        crank_pin = run["points/C/position"][()]
+        np.testing.assert_allclose(crank_pin[0], [0.015, 0.0], atol=1e-12)
+        cv, av = run["constraint_violation"][()], run["angle_violation"][()]
+        assert cv.shape == av.shape == (N_SHORT,)
+        assert cv.max() < 1e-9
+
+
+def _contract_datasets(run: h5py.Group) -> list[str]:
+    paths = ["time", "constraint_violation", "angle_violation"]
+    for group in ("bodies", "points", "drivers", "joints", "energy"):
+        if group in run:
+            run[group].visit(
+                lambda n, g=group: (
+                    paths.append(f"{g}/{n}") if isinstance(run[f"{g}/{n}"], h5py.Dataset) else None
+                )
+            )
+    return paths
+
+
+EXPECTED_UNITS = {
+    "time": "s",
+    "constraint_violation": "m",
+    "angle_violation": "rad",
+    "position": "m",
+    "velocity": "m/s",
+    "acceleration": "m/s^2",
+    "value": "rad",
+    "effort": "N m",
+    "power": "W",
+    "reaction": "N",
+    "kinetic": "J",
+    "potential": "J",
+}
+
+
+def test_simulate_units_chunking_and_compression(jansen_run):
+    _, out, _, _ = jansen_run
+    with h5py.File(out, "r") as f:
+        run = run_group(f)
+        paths = _contract_datasets(run)
+        assert len(paths) > 40
+        for p in paths:
+            ds = run[p]
+            assert "unit" in ds.attrs and text_attr(ds.attrs["unit"]).strip(), f"{p} has no unit"
+            leaf = p.rsplit("/", 1)[-1]
+            if leaf in EXPECTED_UNITS:
+                assert text_attr(ds.attrs["unit"]) == EXPECTED_UNITS[leaf], p
+            # chunked along time, compressed
+            assert ds.chunks is not None, f"{p} is not chunked"
+            assert ds.chunks[1:] == ds.shape[1:], (p, ds.chunks)
+            assert ds.compression is not None, f"{p} is not compressed"
+
+
+def test_simulate_human_output_goes_to_stderr(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    res = invoke("simulate", FOURBAR, "-o", "f.h5", "--t-end", "0.05", "--dt", "0.01")
+    assert res.stdout == ""
+    assert "f.h5" in res.stderr and "status" in res.stderr
+
+
+def test_simulate_default_output_is_stem_in_cwd(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    invoke("simulate", FOURBAR, "--t-end", "0.05", "--dt", "0.01")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fourbar_crank_rocker.h5"]
+    assert not (FOURBAR.parent / "fourbar_crank_rocker.h5").exists()
+    with h5py.File(tmp_path / "fourbar_crank_rocker.h5", "r") as f:
+        assert list(f["runs"]) == ["0000_fourbar_crank_rocker"]
+
+
+def test_simulate_refuses_to_overwrite_without_force(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "f.h5"
+    out.write_bytes(b"precious, not a results file")
+    os.utime(out, (1_000_000_000, 1_000_000_000))
+    res = invoke(
+        "simulate",
+        FOURBAR,
+        "-o",
+        out.name,
+        "--t-end",
+        "0.05",
+        "--dt",
+        "0.01",
+        code=int(ExitCode.OUTPUT_EXISTS),
+    )
+    msg = flat(res.stderr)
+    assert "f.h5" in msg and "already exists" in msg and "--force" in msg
+    assert res.stdout == ""
+    assert out.read_bytes() == b"precious, not a results file" and out.stat().st_mtime == 1_000_000_000
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.h5"]
+    # --force overwrites it with a results file
+    invoke("simulate", FOURBAR, "-o", out.name, "--t-end", "0.05", "--dt", "0.01", "--force")
+    assert h5py.is_hdf5(out)
+    with h5py.File(out, "r") as f:
+        assert text_attr(f.attrs["format"]) == "horseleg-results"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.h5"]
+
+
+def test_simulate_json(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    res = invoke("simulate", FOURBAR, "-o", "f.h5", "--t-end", "0.05", "--dt", "0.01", "--json")
+    data = json.loads(res.stdout)
+    assert data["output"] == "f.h5"
+    assert isinstance(data["runs"], list) and len(data["runs"]) == 1
+    r = data["runs"][0]
+    assert r["name"] == "0000_fourbar_crank_rocker" and r["status"] == "ok" and r["analysis"] == "kinematic"
+    assert r["samples"] == 6 and "parameters" in r and "metrics" in r
+
+
+def test_command_attribute_in_process(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    invoke("simulate", FOURBAR, "-o", "f.h5", "--t-end", "0.05", "--dt", "0.01")
+    with h5py.File("f.h5", "r") as f:
+        assert text_attr(f.attrs["command"]).startswith("horseleg simulate")
+
+
+# ------------------------------------------------------------------------------- info, summary
+@pytest.fixture(scope="module")
+def jansen_inverse(tmp_path_factory):
+    """One full crank period of Jansen's linkage, inverse dynamics."""
+    out = tmp_path_factory.mktemp("inverse") / "inv.h5"
+    invoke("simulate", JANSEN, "--analysis", "inverse", "-o", out, "--t-end", "3.2", "--dt", "0.01")
+    return out
+
+
+def test_info(jansen_run):
+    _, out, _, _ = jansen_run
+    res = invoke("info", out)
+    assert res.stdout == ""
+    text = res.stderr
+    assert "horseleg-results" in text and "0000_theo_jansen" in text and "kinematic" in text
+    assert "points/foot/position" in text and "drivers/crank/value" in text
+
+
+def test_info_json(jansen_run):
+    _, out, _, _ = jansen_run
+    data = json.loads(invoke("info", out, "--json").stdout)
+    assert data["attrs"]["format"] == "horseleg-results"
+    assert [r["name"] for r in data["runs"]] == ["0000_theo_jansen"]
+    run = data["runs"][0]
+    assert run["attrs"]["status"] == "ok" and run["attrs"]["analysis"] == "kinematic"
+    ds = {d["path"]: d for d in run["datasets"]}
+    assert ds["points/foot/position"]["shape"] == [N_SHORT, 2] and ds["points/foot/position"]["unit"] == "m"
+    assert ds["time"]["shape"] == [N_SHORT] and ds["time"]["unit"] == "s"
+    assert data["sweep"] is False
+
+
+def test_summary_json_shape(jansen_inverse):
+    data = json.loads(invoke("summary", jansen_inverse, "--json").stdout)
+    assert isinstance(data["runs"], list) and len(data["runs"]) == 1
+    r = data["runs"][0]
+    assert r["name"] == "0000_theo_jansen" and {"name", "parameters", "metrics"} <= set(r)
+    assert r["parameters"] == {}
+    m = r["metrics"]
+    for k in CONTRACT_METRICS:
+        assert k in m, k
+    for k in CONTRACT_METRICS:
+        if k != "stance":
+            assert m[k] is None or isinstance(m[k], float), k
+    assert m["stance"] and all(len(iv) == 2 for iv in m["stance"])
+    assert 0 < m["duty_factor"] < 1
+    assert m["step_height"] == pytest.approx(0.02246, abs=2e-4)  # Jansen's lift, 22.46 mm
+    assert m["stride_length"] == pytest.approx(0.06791, abs=2e-4)  # and stride, 67.91 mm
+    assert 0 < m["foot_speed_min"] < m["foot_speed_max"]
+    assert m["ground_tolerance"] == pytest.approx(0.02 * m["step_height"])
+    assert m["depth_below_pivot"] > 0
+    for k in DRIVER_METRICS:
+        assert isinstance(m["drivers"]["crank"][k], float), k
+    assert m["drivers"]["crank"]["effort_peak"] > 0
+
+
+def test_summary_human(jansen_inverse):
+    res = invoke("summary", jansen_inverse)
+    assert res.stdout == ""
+    assert "duty factor" in res.stderr and "stance" in res.stderr and "crank" in res.stderr
+
+
+def test_summary_of_a_run_shorter_than_a_period(jansen_run):
+    _, out, _, _ = jansen_run
+    data = json.loads(invoke("summary", out, "--json").stdout)
+    r = data["runs"][0]
+    assert r["metrics"] is None
+    assert "shorter than one crank period" in r["note"]
+    res = invoke("summary", out)
+    assert "shorter than one crank period" in flat(res.stderr) and "--t-end" in res.stderr
+
+
+# ---------------------------------------------------------------------------------- inverse
+def test_inverse_writes_efforts_power_and_reactions(jansen_inverse):
+    spec = spec_of(JANSEN)
+    with h5py.File(jansen_inverse, "r") as f:
+        run = run_group(f)
+        assert text_attr(run.attrs["analysis"]) == "inverse" and text_attr(run.attrs["status"]) == "ok"
+        n = run["time"].shape[0]
+        assert n == 321
+        effort, power = run["drivers/crank/effort"], run["drivers/crank/power"]
+        assert effort.shape == power.shape == (n,)
+        assert text_attr(effort.attrs["unit"]) == "N m" and text_attr(power.attrs["unit"]) == "W"
+        # power = effort x rate of the crank angle (2 rad/s)
+        np.testing.assert_allclose(power[()], 2.0 * effort[()], rtol=1e-6, atol=1e-12)
+        assert set(run["joints"]) == set(spec["joints"])
+        for j, joint in spec["joints"].items():
+            k = len(joint["bodies"])
+            ds = run[f"joints/{j}/reaction"]
+            assert ds.shape == (n, k - 1, 2), (j, ds.shape)
+            assert text_attr(ds.attrs["unit"]) == "N"
+            assert np.all(np.isfinite(ds[()]))
+        assert run["joints/C/reaction"].shape == (n, 2, 2)  # the three-body pin
+
+
+# --------------------------------------------------------------------------------- lock-up
+# A non-Grashof four-bar (s + l = 0.30 + 0.40 > p + q = 0.35 + 0.30) driven by its "crank" O-A:
+# the input cannot turn fully, it locks when |AQ| = 0.65, i.e. at cos(th) = -0.71875.
+LOCKUP = """\
+schema_version: 1
+name: lockup_fourbar
+units: {length: m, angle: deg, mass: kg}
+points:
+  O: [0.0, 0.0]
+  Q: [0.40, 0.0]
+  A: [0.30, 0.0]
+  B: [0.5125, 0.2781]
+ground: [O, Q]
+bodies:
+  crank:   {type: bar, points: [O, A], length: 0.30, density: 1.0}
+  coupler: {type: bar, points: [A, B], length: 0.35, density: 1.0}
+  rocker:  {type: bar, points: [Q, B], length: 0.30, density: 1.0}
+joints:
+  O: {type: revolute, bodies: [ground, crank]}
+  A: {type: revolute, bodies: [crank, coupler]}
+  B: {type: revolute, bodies: [coupler, rocker]}
+  Q: {type: revolute, bodies: [ground, rocker]}
+drivers:
+  crank:
+    type: rotational
+    axle: O
+    pin: A
+    function: {type: linear, value: 0.0, rate: 114.59155902616465}
+end_effector: B
+"""
+T_LOCK = math.acos((0.30**2 + 0.40**2 - 0.65**2) / (2 * 0.30 * 0.40)) / 2.0  # s, at 2 rad/s
+
+
+def test_lockup_exits_6_and_keeps_the_samples(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "lock.yaml").write_text(LOCKUP)
+    invoke("validate", "lock.yaml")
+    dt_ = 0.01
+    res = invoke(
+        "simulate",
+        "lock.yaml",
+        "-o",
+        "lock.h5",
+        "--t-end",
+        "3.2",
+        "--dt",
+        dt_,
+        "--json",
+        code=int(ExitCode.NUMERICAL),
+    )
+    data = json.loads(res.stdout)
+    assert data["runs"][0]["status"] == "lockup"
+    msg = flat(res.stderr)
+    assert "lock-up" in msg
+    m = re.search(r"t = ([0-9.eE+-]+) s", msg)
+    assert m, msg
+    assert T_LOCK < float(m.group(1)) <= T_LOCK + dt_ + 1e-9, (m.group(1), T_LOCK)
+    joints = re.search(r"joints involved: ([^\n]*?)(?: the \d+ samples|$)", msg)
+    assert joints and {"A", "B"} <= set(re.split(r"[,\s]+", joints.group(1))), msg
+    assert "samples before the stop" in msg and "lock.h5" in msg
+    with h5py.File(tmp_path / "lock.h5", "r") as f:
+        run = run_group(f)
+        assert text_attr(run.attrs["status"]) == "lockup"
+        t = run["time"][()]
+        assert len(t) > 50 and t[0] == 0.0
+        assert t[-1] < T_LOCK <= t[-1] + dt_ + 1e-9  # every sample before the stop, none after
+        assert run["points/B/position"].shape == (len(t), 2)
+        assert run["constraint_violation"][()].max() < 1e-8
+        pos_a = run["points/A/position"][()]
+        np.testing.assert_allclose(np.hypot(*pos_a.T), 0.30, atol=1e-9)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["lock.h5", "lock.yaml"]
+
+
+# ------------------------------------------------------------------------------------ sweeps
+# BASE four-bar without its rocker: B is held at distance L3 from Q by a distance driver with named
+# levels, in mm (so the stored L3 must be in m).
+L3_FILE = """\
+schema_version: 1
+name: l3_dyad
+units: {length: mm, angle: deg, mass: kg}
+points:
+  O: [0.0, 0.0]
+  Q: [400.0, 0.0]
+  A: [100.0, 0.0]
+  B: [304.17, 284.28]
+ground: [O, Q]
+bodies:
+  crank:   {type: bar, points: [O, A], length: 100.0, density: 0.001}
+  coupler: {type: bar, points: [A, B], length: 350.0, density: 0.001}
+joints:
+  O: {type: revolute, bodies: [ground, crank]}
+  A: {type: revolute, bodies: [crank, coupler]}
+drivers:
+  crank:
+    type: rotational
+    axle: O
+    pin: A
+    function: {type: linear, value: 0.0, rate: 114.59155902616465}
+  L3:
+    type: distance
+    points: [Q, B]
+    levels: {min: 290.0, avg: 300.0, max: 310.0}
+    level: avg
+end_effector: B
+"""
+
+
+def read_sweep(path: Path) -> tuple[list[str], dict[str, np.ndarray]]:
+    with h5py.File(path, "r") as f:
+        g = f["sweep"]
+        cols = [text_attr(c) for c in g.attrs["columns"]]
+        table = {}
+        for c in cols:
+            ds = g[c.replace("%", "%25").replace("/", "%2F")]
+            table[c] = ds.asstr()[()] if h5py.check_string_dtype(ds.dtype) else ds[()]
+        return cols, table
+
+
+def all_datasets(path: Path) -> dict[str, np.ndarray]:
+    out = {}
+    with h5py.File(path, "r") as f:
+        f["runs"].visititems(lambda n, o: out.__setitem__(n, o[()]) if isinstance(o, h5py.Dataset) else None)
+        f["runs"].visititems(
+            lambda n, o: (
+                out.__setitem__(n + "@attrs", sorted((k, str(v)) for k, v in o.attrs.items()))
+                if isinstance(o, h5py.Group)
+                else None
+            )
+        )
+    return out
+
+
+SET_SWEEP = ["--set", "bodies.crank.length=0.08:0.1:2", "--t-end", "3.2", "--dt", "0.02"]
+
+
+@pytest.fixture(scope="module")
+def set_sweeps(tmp_path_factory):
+    d = tmp_path_factory.mktemp("sweep")
+    serial = invoke("sweep", FOURBAR, "-o", d / "serial.h5", *SET_SWEEP, "--json")
+    parallel = invoke("sweep", FOURBAR, "-o", d / "parallel.h5", *SET_SWEEP, "--jobs", "2", "--json")
+    return d, json.loads(serial.stdout), json.loads(parallel.stdout)
+
+
+def test_sweep_set(set_sweeps):
+    d, data, _ = set_sweeps
+    names = ["0000_bodies.crank.length=0.08", "0001_bodies.crank.length=0.1"]
+    assert [r["name"] for r in data["runs"]] == names
+    assert [r["parameters"] for r in data["runs"]] == [
+        {"bodies.crank.length": 0.08},
+        {"bodies.crank.length": 0.1},
+    ]
+    for r in data["runs"]:
+        assert r["status"] == "ok" and all(k in r["metrics"] for k in CONTRACT_METRICS)
+    assert data["runs"][0]["metrics"]["step_height"] < data["runs"][1]["metrics"]["step_height"]
+    with h5py.File(d / "serial.h5", "r") as f:
+        assert list(f["runs"]) == names
+        # the crank really has the swept length
+        for name, length in zip(names, (0.08, 0.1), strict=True):
+            pos = f[f"runs/{name}/points/A/position"][()]
+            np.testing.assert_allclose(np.hypot(*pos.T), length, atol=1e-9)
+            assert json.loads(text_attr(f[f"runs/{name}"].attrs["overrides"])) == {
+                "bodies.crank.length": length
+            }
+
+
+def test_sweep_table(set_sweeps):
+    d, data, _ = set_sweeps
+    cols, table = read_sweep(d / "serial.h5")
+    assert cols[:3] == ["run", "status", "bodies.crank.length"], cols
+    assert [str(x) for x in table["run"]] == [r["name"] for r in data["runs"]]
+    assert [str(x) for x in table["status"]] == ["ok", "ok"]
+    np.testing.assert_allclose(table["bodies.crank.length"], [0.08, 0.1])
+    for k in CONTRACT_METRICS:
+        if k != "stance":
+            assert k in cols[3:], k
+    for i, r in enumerate(data["runs"]):  # the table and the JSON agree
+        for k in ("duty_factor", "step_height", "stride_length", "foot_speed_max"):
+            assert table[k][i] == pytest.approx(r["metrics"][k], rel=1e-12)
+
+
+def test_sweep_summary_matches_sweep_json(set_sweeps):
+    d, data, _ = set_sweeps
+    summ = json.loads(invoke("summary", d / "serial.h5", "--json").stdout)
+    assert [r["name"] for r in summ["runs"]] == [r["name"] for r in data["runs"]]
+    for a, b in zip(summ["runs"], data["runs"], strict=True):
+        assert a["parameters"] == b["parameters"]
+        assert a["metrics"]["step_height"] == pytest.approx(b["metrics"]["step_height"], rel=1e-12)
+    info = json.loads(invoke("info", d / "serial.h5", "--json").stdout)
+    assert info["sweep"] is True and len(info["runs"]) == 2
+
+
+def test_sweep_jobs_2_is_bit_identical_to_serial(set_sweeps):
+    d, serial, parallel = set_sweeps
+    assert [r["name"] for r in parallel["runs"]] == [r["name"] for r in serial["runs"]]
+    assert json.dumps(parallel["runs"]) == json.dumps(serial["runs"])
+    a, b = all_datasets(d / "serial.h5"), all_datasets(d / "parallel.h5")
+    assert len(a) > 50 and a.keys() == b.keys()
+    for k in a:
+        if k.endswith("@attrs"):
+            assert a[k] == b[k], k
+        elif a[k].dtype.kind in "OUS":
+            assert a[k].tolist() == b[k].tolist(), k
+        else:
+            assert a[k].dtype == b[k].dtype and a[k].tobytes() == b[k].tobytes(), k
+    ca, ta = read_sweep(d / "serial.h5")
+    cb, tb = read_sweep(d / "parallel.h5")
+    assert ca == cb
+    for c in ca:
+        x, y = np.asarray(ta[c]), np.asarray(tb[c])
+        if x.dtype.kind in "OUS":
+            assert x.tolist() == y.tolist(), c
+        else:
+            assert x.dtype == y.dtype and x.tobytes() == y.tobytes(), c
+
+
+def test_sweep_driver_levels(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "l3.yaml").write_text(L3_FILE)
+    invoke("validate", "l3.yaml")
+    data = json.loads(
+        invoke(
+            "sweep",
+            "l3.yaml",
+            "-o",
+            "s.h5",
+            "--driver",
+            "L3=min,max",
+            "--t-end",
+            "3.2",
+            "--dt",
+            "0.02",
+            "--json",
+        ).stdout
+    )
+    assert [r["name"] for r in data["runs"]] == ["0000_L3=min", "0001_L3=max"]
+    assert [r["parameters"] for r in data["runs"]] == [
+        {"L3": pytest.approx(0.29), "L3_level": "min"},
+        {"L3": pytest.approx(0.31), "L3_level": "max"},
+    ]
+    with h5py.File("s.h5", "r") as f:
+        for name, length in (("0000_L3=min", 0.29), ("0001_L3=max", 0.31)):
+            run = f[f"runs/{name}"]
+            assert (
+                float(run.attrs["L3"]) == pytest.approx(length)
+                and text_attr(run.attrs["L3_level"]) == name[-3:]
+            )
+            b, q = run["points/B/position"][()], run["points/Q/position"][()]
+            np.testing.assert_allclose(np.hypot(*(b - q).T), length, atol=1e-9)
+    cols, table = read_sweep(tmp_path / "s.h5")
+    assert cols[:4] == ["run", "status", "L3", "L3_level"], cols
+    assert [str(x) for x in table["L3_level"]] == ["min", "max"]
+    np.testing.assert_allclose(table["L3"], [0.29, 0.31])
+    # --l3 is shorthand for --driver L3=
+    data2 = json.loads(
+        invoke(
+            "sweep", "l3.yaml", "-o", "s2.h5", "--l3", "min,max", "--t-end", "3.2", "--dt", "0.02", "--json"
+        ).stdout
+    )
+    assert json.dumps(data2["runs"]) == json.dumps(data["runs"])
+
+
+def test_sweep_order_is_cartesian_first_slowest(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "l3.yaml").write_text(L3_FILE)
+    data = json.loads(
+        invoke(
+            "sweep",
+            "l3.yaml",
+            "-o",
+            "s.h5",
+            "--set",
+            "bodies.crank.length=90,100",
+            "--driver",
+            "L3=min,295",
+            "--t-end",
+            "0.1",
+            "--dt",
+            "0.02",
+            "--json",
+        ).stdout
+    )
+    # drivers first, then --set, the first varying slowest
+    assert [r["name"] for r in data["runs"]] == [
+        "0000_L3=min,bodies.crank.length=90",
+        "0001_L3=min,bodies.crank.length=100",
+        "0002_L3=295,bodies.crank.length=90",
+        "0003_L3=295,bodies.crank.length=100",
+    ]
+    cols, table = read_sweep(tmp_path / "s.h5")
+    assert [str(x) for x in table["run"]] == [r["name"] for r in data["runs"]]
+    with h5py.File("s.h5", "r") as f:
+        assert sorted(f["runs"]) == [r["name"] for r in data["runs"]]
+        assert float(f["runs/0002_L3=295,bodies.crank.length=90"].attrs["L3"]) == pytest.approx(0.295)
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--l3", "medium"], ["driver 'L3'", "'medium'", "min, avg, max"]),
+        (["--driver", "L3=min,mx"], ["'mx'", "did you mean 'max'", "min, avg, max"]),
+        (["--driver", "crnk=1"], ["no driver named 'crnk'", "did you mean 'crank'", "L3", "crank"]),
+    ],
+)
+def test_sweep_bad_levels_name_the_allowed_ones(tmp_path, monkeypatch, args, words):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "l3.yaml").write_text(L3_FILE)
+    res = invoke("sweep", "l3.yaml", "-o", "s.h5", *args, code=int(ExitCode.SPEC))
+    msg = flat(res.stderr)
+    assert res.stdout == ""
+    for w in words:
+        assert w in msg, (w, msg)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["l3.yaml"]
+
+
+def test_simulate_bad_level_names_the_allowed_ones(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "l3.yaml").write_text(L3_FILE)
+    res = invoke("simulate", "l3.yaml", "-o", "s.h5", "--driver", "L3=medium", code=int(ExitCode.SPEC))
+    msg = flat(res.stderr)
+    assert "'medium'" in msg and "min, avg, max" in msg
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["l3.yaml"]
+
+
+def test_simulate_driver_level(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "l3.yaml").write_text(L3_FILE)
+    invoke("simulate", "l3.yaml", "-o", "s.h5", "--driver", "L3=max", "--t-end", "0.1", "--dt", "0.02")
+    with h5py.File("s.h5", "r") as f:
+        run = run_group(f)
+        assert float(run.attrs["L3"]) == pytest.approx(0.31) and text_attr(run.attrs["L3_level"]) == "max"
+
+
+def test_sweep_l3_on_a_file_without_L3(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    res = invoke("sweep", FOURBAR, "-o", "s.h5", "--l3", "min", code=int(ExitCode.SPEC))
+    assert "no driver named 'L3'" in flat(res.stderr) and "crank" in res.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_sweep_refuses_to_overwrite(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "s.h5").write_bytes(b"keep")
+    invoke(
+        "sweep", FOURBAR, "-o", "s.h5", "--set", "bodies.crank.length=0.1", code=int(ExitCode.OUTPUT_EXISTS)
+    )
+    assert (tmp_path / "s.h5").read_bytes() == b"keep"
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        ([], ["nothing to sweep"]),
+        (["--set", "bodies.crank.length=0.1:0.2:0"], ["count must be at least 1"]),
+        (["--set", "bodies.crank.length=0.1:0.2:x"], ["not a range"]),
+        (["--set", "bodies.crank.lenth=0.1,0.2"], ["no field", "did you mean 'length'"]),
+        (["--set", "bodies.crank.length=0.1,-1"], ["greater than 0"]),
+    ],
+)
+def test_sweep_bad_axes(tmp_path, monkeypatch, args, words):
+    monkeypatch.chdir(tmp_path)
+    res = invoke("sweep", FOURBAR, "-o", "s.h5", *args, code=int(ExitCode.SPEC))
+    for w in words:
+        assert w in flat(res.stderr), (w, res.stderr)
+    assert list(tmp_path.iterdir()) == []
+
+
+# ------------------------------------------------------------------------- bad results files
+@pytest.fixture(scope="module")
+def bad_results(tmp_path_factory, jansen_run):
+    d = tmp_path_factory.mktemp("bad")
+    (d / "text.h5").write_text("schema_version: 1\n")
+    (d / "mechanism.yaml").write_bytes(JANSEN.read_bytes())
+    with h5py.File(d / "foreign.h5", "w") as f:
+        f["x"] = np.arange(3)
+    with h5py.File(d / "other_format.h5", "w") as f:
+        f.attrs["format"] = "someone-else"
+        f.attrs["format_version"] = 1
+    with h5py.File(d / "future.h5", "w") as f:
+        f.attrs["format"] = "horseleg-results"
+        f.attrs["format_version"] = 99
+    (d / "truncated.h5").write_bytes(jansen_run[1].read_bytes()[:4000])
+    (d / "empty.h5").write_bytes(b"")
+    (d / "adir.h5").mkdir()
+    return d
+
+
+@pytest.mark.parametrize("command", ["info", "summary"])
+@pytest.mark.parametrize(
+    "name, code, words",
+    [
+        ("text.h5", ExitCode.RESULTS, ["not an HDF5 file"]),
+        ("mechanism.yaml", ExitCode.RESULTS, ["not an HDF5 file"]),
+        ("empty.h5", ExitCode.RESULTS, ["not an HDF5 file"]),
+        ("foreign.h5", ExitCode.RESULTS, ["not a horseleg results file"]),
+        ("other_format.h5", ExitCode.RESULTS, ["not a horseleg results file", "someone-else"]),
+        ("future.h5", ExitCode.RESULTS, ["format_version 99", "upgrade"]),
+        ("truncated.h5", ExitCode.RESULTS, ["truncated"]),
+        ("missing.h5", ExitCode.INPUT_FILE, ["no such file"]),
+        ("adir.h5", ExitCode.INPUT_FILE, ["directory"]),
+    ],
+)
+def test_bad_results_file(bad_results, command, name, code, words):
+    res = invoke(command, bad_results / name, "--json", code=int(code))
+    assert res.stdout == ""
+    msg = flat(res.stderr)
+    assert msg.startswith("error:") and name in msg
+    for w in words:
+        assert w in msg, (w, msg)
+
+
+# ------------------------------------------------------------------------- end to end (process)
+def test_process_error_has_no_traceback(tmp_path):
+    (tmp_path / "bad.yaml").write_text("schema_version: 1\npoints: {O: [0, 0]}\nbodies: {b: {type: bar}}\n")
+    proc = run_process("simulate", "bad.yaml", "--json", cwd=tmp_path)
+    assert proc.returncode == int(ExitCode.SPEC)
+    assert proc.stdout == "" and "Traceback" not in proc.stderr
+    assert "bad.yaml:3:" in proc.stderr and "bodies.b" in proc.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.yaml"]
+    proc = run_process("info", "bad.yaml", cwd=tmp_path)
+    assert proc.returncode == int(ExitCode.RESULTS) and "Traceback" not in proc.stderr
+    proc = run_process("validate", "nothing.yaml", cwd=tmp_path)
+    assert proc.returncode == int(ExitCode.INPUT_FILE) and "Traceback" not in proc.stderr
+
+
+def test_process_validate_and_summary_json(tmp_path, jansen_inverse):
+    proc = run_process("validate", JANSEN, "--json", cwd=tmp_path)
+    assert proc.returncode == 0 and "Traceback" not in proc.stderr
+    assert json.loads(proc.stdout)["mobility"] == 1
+    proc = run_process("summary", jansen_inverse, "--json", cwd=tmp_path)
+    assert proc.returncode == 0 and "Traceback" not in proc.stderr
+    assert json.loads(proc.stdout)["runs"][0]["name"] == "0000_theo_jansen"
+    proc = run_process("--version", cwd=tmp_path)
+    assert proc.returncode == 0 and horseleg_cli.__version__ in proc.stdout
+
+
+def test_usage_error_exit_2(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    res = runner.invoke(app, ["simulate", str(FOURBAR), "--no-such-option"])
+    assert res.exit_code == int(ExitCode.USAGE)
+    res = runner.invoke(app, ["simulate", str(FOURBAR), "--dt", "fast"])
+    assert res.exit_code == int(ExitCode.USAGE)
+    assert list(tmp_path.iterdir()) == []
+
+
+# ------------------------------------------------------------- nonsensical option values
+def _bad_option(tmp_path, monkeypatch, *args, path=FOURBAR):
+    """A nonsensical option value must be refused as usage (2) or a spec-level error (4), cleanly,
+    before anything is written."""
+    monkeypatch.chdir(tmp_path)
+    res = runner.invoke(app, ["simulate", str(path), "-o", "out.h5", *args])
+    both = res.stdout + res.stderr
+    assert res.exit_code in (int(ExitCode.USAGE), int(ExitCode.SPEC)), (res.exit_code, flat(res.stderr))
+    assert "internal error" not in both and "Traceback" not in both
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_negative_t_end(tmp_path, monkeypatch):
+    _bad_option(tmp_path, monkeypatch, "--t-end", "-1")
+
+
+def test_nan_dt(tmp_path, monkeypatch):
+    _bad_option(tmp_path, monkeypatch, "--dt", "nan")
+
+
+def test_zero_dt(tmp_path, monkeypatch):
+    _bad_option(tmp_path, monkeypatch, "--dt", "0", "--t-end", "0.05")
+
+
+def test_zero_t_end(tmp_path, monkeypatch):
+    _bad_option(tmp_path, monkeypatch, "--t-end", "0", "--dt", "0.02")
+
+
+def test_unknown_integrator(tmp_path, monkeypatch):
+    _bad_option(tmp_path, monkeypatch, "--analysis", "dynamic", "--integrator", "foo", "--t-end", "0.01")
+
+
+def test_unknown_linear_solver(tmp_path, monkeypatch):
+    _bad_option(tmp_path, monkeypatch, "--analysis", "dynamic", "--linear-solver", "foo", "--t-end", "0.01")
+
+
+def test_negative_alpha(tmp_path, monkeypatch):
+    _bad_option(tmp_path, monkeypatch, "--analysis", "dynamic", "--alpha", "-1", "--t-end", "0.01")
+
+
+def test_bad_stance_direction_names_its_option(jansen_run):
+    res = invoke("summary", jansen_run[1], "--stance-direction", "up", code=int(ExitCode.SPEC))
+    assert "--stance-direction" in res.stderr, res.stderr
