@@ -419,8 +419,10 @@ def evaluate(x, branches, defs, n_theta=240, n_dense=6, detail=False, gait=True,
         e_d = np.nan_to_num((depth[:, k] - DEPTH[k]) / (0.1 * DEPTH[k]), nan=50.0)
         e_f = np.nan_to_num((duty_s[:, k] - DUTY[k]) / 0.03, nan=50.0)
         cost += W["depth"] * np.minimum(e_d**2, 2500) + W["duty"] * np.minimum(e_f**2, 2500)
-    # monotone step height / depth
-    cost += W["height"] * 50.0 * (np.maximum(height[:, 0] - height[:, 1], 0) + np.maximum(height[:, 1] - height[:, 2], 0)) / 0.01
+    # monotone step height / depth (a qualitative finding: strictly increasing, by >= 2 mm a step)
+    for arr in (height, depth):
+        cost += W["height"] * 50.0 * (np.maximum(arr[:, 0] - arr[:, 1] + 0.002, 0)
+                                      + np.maximum(arr[:, 1] - arr[:, 2] + 0.002, 0)) / 0.01
     # other joints must not dip below the toe at the stance instant
     ylow = y.min(-1)
     for n in ("H", "J", "I", "F", "E", "D", "C"):
@@ -555,3 +557,55 @@ def make_objective(fixed, branches, defs, free, **kw):
         return c if np.ndim(Z) > 1 else float(c[0])
 
     return f, full
+
+
+BRANCHES = dict(BRANCHES_UPPER, D=+1, F=-1, J=-1)  # D, F, J: the best of the 8 combinations (docs)
+STAGE2 = ["AD", "CD", "tib_ratio", "DF"]
+STAGE3 = ["iu", "iv", "fj_ratio", "CJ", "gu", "gv", "avg_frac"]
+
+
+def _de(f, names, seed, maxiter, popsize, init="sobol"):
+    bounds = [BOUNDS[IDX[n]] for n in names]
+    return differential_evolution(f, bounds, vectorized=True, updating="deferred", seed=seed, maxiter=maxiter,
+                                  popsize=popsize, tol=0, polish=False, init=init)
+
+
+def fit(log=print, quick=False):
+    """The whole deterministic fit; returns (x, defs)."""
+    t0 = time.time()
+    k = 0.5 if quick else 1.0
+    fx, res = fit_stage1()
+    log(f"stage 1 (3-bar + upper triangle, least squares): max |beta_1/beta_3 error| = {np.abs(res).max():.2f} deg"
+        f"  [{time.time() - t0:.0f} s]")
+    # stage 2: the 5R loop and the tibia drive, against the parallelogram-1 rows of Table 2
+    f2, full2 = make_objective(fx, BRANCHES, None, STAGE2, n_theta=120, n_dense=3, gait=False,
+                               dyads=("B", "C", "D", "F"), loops=("parallelogram_1",))
+    r2 = _de(f2, STAGE2, seed=1, maxiter=int(100 * k), popsize=25)
+    fx2 = dict(fx, **dict(zip(STAGE2, r2.x)))
+    log(f"stage 2 (5R + tibia drive, DE): cost {r2.fun:.3f}  [{time.time() - t0:.0f} s]")
+    # stage 3: parallelogram 2, hoof, toe and the avg level, full objective
+    f3, full3 = make_objective(fx2, BRANCHES, None, STAGE3, n_theta=180, n_dense=3)
+    r3 = _de(f3, STAGE3, seed=2, maxiter=int(150 * k), popsize=20)
+    log(f"stage 3 (parallelogram 2 + hoof + toe, DE): cost {r3.fun:.3f}  [{time.time() - t0:.0f} s]")
+    # stage 4: everything but stage 1 together, started around stage 2 + 3
+    free = STAGE2 + STAGE3
+    x0 = np.array([fx2[n] for n in STAGE2] + list(r3.x))
+    lb = np.array([BOUNDS[IDX[n]][0] for n in free])
+    ub = np.array([BOUNDS[IDX[n]][1] for n in free])
+    rng = np.random.default_rng(3)
+    npop = 15 * len(free)
+    init = np.clip(x0 + rng.normal(0, 0.03, (npop, len(free))) * (ub - lb), lb, ub)
+    init[0] = x0
+    f4, full4 = make_objective(fx, BRANCHES, None, free, n_theta=180, n_dense=3)
+    r4 = _de(f4, free, seed=4, maxiter=int(200 * k), popsize=15, init=init)
+    log(f"stage 4 (all but stage 1, DE): cost {r4.fun:.3f}  [{time.time() - t0:.0f} s]")
+    # polish on a finer grid
+    f5, full5 = make_objective(fx, BRANCHES, None, free, n_theta=360, n_dense=6)
+    r5 = minimize(lambda z: f5(np.clip(z, lb, ub)), r4.x, method="Nelder-Mead",
+                  options=dict(maxiter=int(3000 * k), xatol=1e-7, fatol=1e-6, adaptive=True))
+    z = np.clip(r5.x, lb, ub)
+    log(f"polish (Nelder-Mead, 360 crank angles): cost {f5(z):.3f}  [{time.time() - t0:.0f} s]")
+    x = full5(z)[:, 0]
+    _, d = evaluate(x[:, None], BRANCHES, None, n_theta=360, n_dense=6, detail=True)
+    defs = {loop: ANGLE_CANDIDATES[loop][int(d["chosen"][loop][0])] for loop in ALL_LOOPS}
+    return x, defs

@@ -6,7 +6,6 @@ Human output and progress go to stderr (rich); `--json` output goes to stdout. E
 
 from __future__ import annotations
 
-import json
 import shlex
 import sys
 from pathlib import Path
@@ -31,7 +30,9 @@ app = typer.Typer(
 
 JsonOpt = Annotated[bool, typer.Option("--json", help="print machine-readable JSON on stdout")]
 ForceOpt = Annotated[bool, typer.Option("--force", help="overwrite an existing output file")]
-SetOpt = Annotated[list[str] | None, typer.Option("--set", help="override a field: PATH=VALUE (e.g. bodies.crank.length=0.03)")]
+SetOpt = Annotated[
+    list[str] | None, typer.Option("--set", help="override a field: PATH=VALUE (e.g. bodies.crank.length=0.03)")
+]
 
 
 def command_line(ctx: typer.Context) -> str:
@@ -62,8 +63,11 @@ def version_callback(value: bool) -> None:
 
 
 @app.callback()
-def _root(version: Annotated[bool, typer.Option("--version", callback=version_callback, is_eager=True,
-                                                help="print the version and exit")] = False) -> None:
+def _root(
+    version: Annotated[
+        bool, typer.Option("--version", callback=version_callback, is_eager=True, help="print the version and exit")
+    ] = False,
+) -> None:
     """horseleg: planar closed-loop leg linkages."""
 
 
@@ -101,30 +105,48 @@ def validate(
     report = rank_report(model, q, f_ref)
     pins = model.pins.count
     out = {
-        "file": str(file), "valid": True, "name": model.name,
-        "bodies": model.n_bodies, "joints": len(model.joint_names), "pairwise_pins": pins,
-        "translational_joints": model.sliders.count, "drivers": [d.name for d in model.drivers],
-        "mobility": model.mobility, "mobility_after_drivers": model.mobility_after_drivers,
-        "rank": report.rank, "constraint_rows": report.rows, "coordinates": report.coords,
-        "redundant_constraints": report.redundant, "free_bodies": report.free_bodies,
-        "end_effector": model.end_effector, "loops": list(model.loops),
+        "file": str(file),
+        "valid": True,
+        "name": model.name,
+        "bodies": model.n_bodies,
+        "joints": len(model.joint_names),
+        "pairwise_pins": pins,
+        "translational_joints": model.sliders.count,
+        "drivers": [d.name for d in model.drivers],
+        "mobility": model.mobility,
+        "mobility_after_drivers": model.mobility_after_drivers,
+        "rank": report.rank,
+        "constraint_rows": report.rows,
+        "coordinates": report.coords,
+        "redundant_constraints": report.redundant,
+        "free_bodies": report.free_bodies,
+        "end_effector": model.end_effector,
+        "loops": list(model.loops),
     }
     problems = []
     if report.redundant:
-        problems.append(f"redundant constraints (rank {report.rank} < {report.rows} rows): {', '.join(report.redundant)}")
+        problems.append(
+            f"redundant constraints (rank {report.rank} < {report.rows} rows): {', '.join(report.redundant)}"
+        )
     if report.dof_after_drivers > 0 and model.drivers:
-        problems.append(f"{report.dof_after_drivers} degree(s) of freedom remain after the drivers; "
-                        f"free bodies: {', '.join(report.free_bodies)} (fine for --analysis dynamic only)")
+        problems.append(
+            f"{report.dof_after_drivers} degree(s) of freedom remain after the drivers; "
+            f"free bodies: {', '.join(report.free_bodies)} (fine for --analysis dynamic only)"
+        )
     out["warnings"] = problems
     if as_json:
         emit_json(out)
     else:
-        err.print(f"[bold green]valid[/] {escape(str(file))}: {model.n_bodies} moving bodies, "
-                  f"{len(model.joint_names)} joints ({pins} pairwise pins, {model.sliders.count} sliders), "
-                  f"{len(model.drivers)} driver(s)")
-        err.print(f"  mobility by Eq. (1): 3 x {model.n_bodies} - {model.n_joint_rows} = {model.mobility}; "
-                  f"after drivers: {model.mobility_after_drivers}; rank of Phi_q at the assembled pose: "
-                  f"{report.rank} of {report.rows} rows")
+        err.print(
+            f"[bold green]valid[/] {escape(str(file))}: {model.n_bodies} moving bodies, "
+            f"{len(model.joint_names)} joints ({pins} pairwise pins, {model.sliders.count} sliders), "
+            f"{len(model.drivers)} driver(s)"
+        )
+        err.print(
+            f"  mobility by Eq. (1): 3 x {model.n_bodies} - {model.n_joint_rows} = {model.mobility}; "
+            f"after drivers: {model.mobility_after_drivers}; rank of Phi_q at the assembled pose: "
+            f"{report.rank} of {report.rows} rows"
+        )
         for p in problems:
             err.print(f"  [yellow]warning:[/] {escape(p)}")
 
@@ -137,7 +159,9 @@ def simulate(
     file: Annotated[Path, typer.Argument(help="mechanism YAML file")],
     output: Annotated[Path | None, typer.Option("-o", "--output", help="results file (default: <stem>.h5)")] = None,
     analysis: Annotated[str | None, typer.Option(help="kinematic | inverse | dynamic (default: the file's)")] = None,
-    integrator: Annotated[str | None, typer.Option(help="euler | semi-implicit-euler | rk4 | RK45 | DOP853 | Radau | BDF | LSODA")] = None,
+    integrator: Annotated[
+        str | None, typer.Option(help="euler | semi-implicit-euler | rk4 | RK45 | DOP853 | Radau | BDF | LSODA")
+    ] = None,
     dt: Annotated[float | None, typer.Option(help="output / integration time step, s")] = None,
     t_end: Annotated[float | None, typer.Option("--t-end", help="end time, s")] = None,
     alpha: Annotated[float | None, typer.Option(help="Baumgarte alpha (beta defaults to sqrt(2 alpha))")] = None,
@@ -145,7 +169,9 @@ def simulate(
     rtol: Annotated[float | None, typer.Option(help="relative tolerance of adaptive integrators")] = None,
     atol: Annotated[float | None, typer.Option(help="absolute tolerance of adaptive integrators")] = None,
     linear_solver: Annotated[str, typer.Option("--linear-solver", help="auto | dense | sparse")] = "auto",
-    driver: Annotated[list[str] | None, typer.Option("--driver", help="hold a driver: NAME=LEVEL or NAME=VALUE (file units)")] = None,
+    driver: Annotated[
+        list[str] | None, typer.Option("--driver", help="hold a driver: NAME=LEVEL or NAME=VALUE (file units)")
+    ] = None,
     set_: SetOpt = None,
     force: ForceOpt = False,
     as_json: JsonOpt = False,
@@ -158,14 +184,31 @@ def simulate(
     out_path = output or Path(file.stem + ".h5")
     text = read_text(file)
     check_writable(out_path, force)
-    options = RunOptions(analysis=analysis, t_end=t_end, dt=dt, integrator=integrator, alpha=alpha, beta=beta,
-                         rtol=rtol, atol=atol, linear_solver=linear_solver).validate()
-    request = RunRequest(text, str(file), 0, file.stem, options, tuple(Override.parse(s) for s in set_ or []),
-                         tuple(parse_driver_setting(d) for d in driver or []))
+    options = RunOptions(
+        analysis=analysis,
+        t_end=t_end,
+        dt=dt,
+        integrator=integrator,
+        alpha=alpha,
+        beta=beta,
+        rtol=rtol,
+        atol=atol,
+        linear_solver=linear_solver,
+    ).validate()
+    request = RunRequest(
+        text,
+        str(file),
+        0,
+        file.stem,
+        options,
+        tuple(Override.parse(s) for s in set_ or []),
+        tuple(parse_driver_setting(d) for d in driver or []),
+    )
     with ProgressBar(f"simulating {file.name}", 1) as bar:
         outcome = execute(request, progress=bar.update)
-    with ResultsWriter(out_path, mechanism_text=text, command=command_line(ctx), software_version=__version__,
-                       force=force) as writer:
+    with ResultsWriter(
+        out_path, mechanism_text=text, command=command_line(ctx), software_version=__version__, force=force
+    ) as writer:
         writer.add_run(outcome.record)
     entry = summarise_record(outcome.record)
     if as_json:
@@ -176,8 +219,10 @@ def simulate(
         err.print(f"[bold red]error:[/] {escape(outcome.message)}")
         for line in outcome.details:
             err.print(f"  {escape(line)}")
-        err.print(f"  the {len(outcome.trajectory)} samples before the stop are in {escape(str(out_path))} "
-                  f"(status = {outcome.status})")
+        err.print(
+            f"  the {len(outcome.trajectory)} samples before the stop are in {escape(str(out_path))} "
+            f"(status = {outcome.status})"
+        )
         raise typer.Exit(outcome.exit_code or 6)
 
 
@@ -195,18 +240,30 @@ def summarise_record(record, rule=None) -> dict:
     rule = rule or GroundRule()
     ds = record.datasets
     metrics, note = run_metrics(record.attrs, lambda p: ds[p][0], lambda p: p in ds, rule)
-    entry = {"name": record.name, "status": record.attrs["status"], "analysis": record.attrs["analysis"],
-             "samples": record.attrs["samples"], "parameters": parameters(record.attrs), "metrics": metrics}
+    entry = {
+        "name": record.name,
+        "status": record.attrs["status"],
+        "analysis": record.attrs["analysis"],
+        "samples": record.attrs["samples"],
+        "parameters": parameters(record.attrs),
+        "metrics": metrics,
+    }
     if note:
         entry["note"] = note
     return entry
 
 
-METRIC_COLUMNS = [("duty_factor", "duty factor", 4), ("step_height", "step height m", 4),
-                  ("depth_below_pivot", "depth below pivot m", 4), ("stride_length", "stride m", 4),
-                  ("foot_speed_min", "foot speed min m/s", 4), ("foot_speed_max", "foot speed max m/s", 4),
-                  ("foot_acceleration_max", "foot accel max m/s^2", 4), ("ground_tolerance", "ground tolerance m", 3),
-                  ("constraint_violation_max", "constraint violation m", 2)]
+METRIC_COLUMNS = [
+    ("duty_factor", "duty factor", 4),
+    ("step_height", "step height m", 4),
+    ("depth_below_pivot", "depth below pivot m", 4),
+    ("stride_length", "stride m", 4),
+    ("foot_speed_min", "foot speed min m/s", 4),
+    ("foot_speed_max", "foot speed max m/s", 4),
+    ("foot_acceleration_max", "foot accel max m/s^2", 4),
+    ("ground_tolerance", "ground tolerance m", 3),
+    ("constraint_violation_max", "constraint violation m", 2),
+]
 
 
 def print_run_table(entries: list[dict], title: str, rule_text: str | None = None) -> None:
@@ -246,21 +303,32 @@ def info(
     with ResultsFile(results) as rf:
         runs = []
         for name in rf.run_names:
-            runs.append({"name": name, "attrs": rf.run_attrs(name),
-                         "datasets": [{"path": p, "shape": list(s), "dtype": str(d), "unit": u}
-                                      for p, s, d, u in rf.list_datasets(name)]})
+            runs.append(
+                {
+                    "name": name,
+                    "attrs": rf.run_attrs(name),
+                    "datasets": [
+                        {"path": p, "shape": list(s), "dtype": str(d), "unit": u}
+                        for p, s, d, u in rf.list_datasets(name)
+                    ],
+                }
+            )
         data = {"file": str(results), "attrs": rf.attrs, "runs": runs, "sweep": rf.sweep_table() is not None}
     if as_json:
         emit_json(clean_json(data))
         return
     a = data["attrs"]
-    err.print(f"[bold]{escape(str(results))}[/]: {a.get('format')} v{a.get('format_version')}, "
-              f"horseleg {a.get('software_version')}, created {a.get('created')}")
+    err.print(
+        f"[bold]{escape(str(results))}[/]: {a.get('format')} v{a.get('format_version')}, "
+        f"horseleg {a.get('software_version')}, created {a.get('created')}"
+    )
     err.print(f"  command: {escape(str(a.get('command')))}")
     for r in runs:
         at = r["attrs"]
-        err.print(f"[bold]{escape(r['name'])}[/]: {at.get('analysis')}, status {at.get('status')}, "
-                  f"{at.get('samples')} samples, dt {at.get('dt')} s, t_end {fmt(at.get('t_end'))} s")
+        err.print(
+            f"[bold]{escape(r['name'])}[/]: {at.get('analysis')}, status {at.get('status')}, "
+            f"{at.get('samples')} samples, dt {at.get('dt')} s, t_end {fmt(at.get('t_end'))} s"
+        )
         params = at.get("parameters") or {}
         if params:
             err.print("  parameters: " + ", ".join(f"{k}={fmt(v)}" for k, v in params.items()))
@@ -274,9 +342,18 @@ def info(
 
 
 # ------------------------------------------------------------------------------------ summary
-GroundTolOpt = Annotated[str | None, typer.Option("--ground-tolerance", help="stance tolerance: a length in m or 'N%' of each run's step height (default: the file's gait block, else 2%)")]
+GroundTolOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--ground-tolerance",
+        help="stance tolerance: a length in m or 'N%' of each run's step height "
+        "(default: the file's gait block, else 2%)",
+    ),
+]
 GroundLineOpt = Annotated[float | None, typer.Option("--ground-line", help="a fixed ground line y (m)")]
-StanceDirOpt = Annotated[str | None, typer.Option("--stance-direction", help="+x or -x: stance also needs the foot to move that way")]
+StanceDirOpt = Annotated[
+    str | None, typer.Option("--stance-direction", help="+x or -x: stance also needs the foot to move that way")
+]
 
 
 def ground_rule(mechanism_text: str | None, tol: str | None, line: float | None, direction: str | None):
@@ -342,11 +419,15 @@ def sweep(
     ctx: typer.Context,
     file: Annotated[Path, typer.Argument(help="mechanism YAML file")],
     output: Annotated[Path, typer.Option("-o", "--output", help="results file (.h5)")],
-    driver: Annotated[list[str] | None, typer.Option("--driver", help="NAME=VALUES: levels, numbers (file units) or start:stop:count")] = None,
+    driver: Annotated[
+        list[str] | None, typer.Option("--driver", help="NAME=VALUES: levels, numbers (file units) or start:stop:count")
+    ] = None,
     l3: Annotated[str | None, typer.Option("--l3", help="shorthand for --driver L3=VALUES")] = None,
     set_: Annotated[list[str] | None, typer.Option("--set", help="PATH=V1,V2,...: sweep any numeric field")] = None,
     jobs: Annotated[int, typer.Option("--jobs", min=1, help="parallel local processes")] = 1,
-    scheduler: Annotated[str | None, typer.Option("--scheduler", help="address of a Dask distributed scheduler")] = None,
+    scheduler: Annotated[
+        str | None, typer.Option("--scheduler", help="address of a Dask distributed scheduler")
+    ] = None,
     analysis: Annotated[str | None, typer.Option(help="kinematic | inverse | dynamic (default: the file's)")] = None,
     integrator: Annotated[str | None, typer.Option(help="integrator for dynamic runs")] = None,
     dt: Annotated[float | None, typer.Option(help="time step, s")] = None,
@@ -378,8 +459,13 @@ def sweep(
     requests = plan(text, str(file), axes, options)
     rule = ground_rule(text, ground_tolerance, ground_line, stance_direction)
     entries: list[dict | None] = [None] * len(requests)
-    with ResultsWriter(output, mechanism_text=text, command=command_line(ctx), software_version=__version__,
-                       force=force) as writer, ProgressBar(f"sweep of {len(requests)} runs", len(requests)) as bar:
+    with (
+        ResultsWriter(
+            output, mechanism_text=text, command=command_line(ctx), software_version=__version__, force=force
+        ) as writer,
+        ProgressBar(f"sweep of {len(requests)} runs", len(requests)) as bar,
+    ):
+
         def take(result) -> None:
             writer.add_run(result.record)
             entries[result.index] = summarise_record(result.record, rule)
@@ -403,8 +489,10 @@ def sweep(
         print_run_table(entries, title=f"{file.name} -> {output}", rule_text=rule.describe())
     failed = [e for e in entries if e["status"] != "ok"]
     if failed:
-        err.print(f"[yellow]{len(failed)} of {len(entries)} runs did not finish:[/] " +
-                  ", ".join(f"{e['name']} ({e['status']})" for e in failed))
+        err.print(
+            f"[yellow]{len(failed)} of {len(entries)} runs did not finish:[/] "
+            + ", ".join(f"{e['name']} ({e['status']})" for e in failed)
+        )
 
 
 def main() -> None:

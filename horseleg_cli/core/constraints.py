@@ -57,8 +57,12 @@ class _Pair:
         if qde is not None:
             self.w_i = qde[:, fam.bi, 2]
             self.w_j = qde[:, fam.bj, 2]
-            self.dd = (qde[:, fam.bj, :2] + self.w_j[..., None] * perp(self.sj)
-                       - qde[:, fam.bi, :2] - self.w_i[..., None] * perp(self.si))
+            self.dd = (
+                qde[:, fam.bj, :2]
+                + self.w_j[..., None] * perp(self.sj)
+                - qde[:, fam.bi, :2]
+                - self.w_i[..., None] * perp(self.si)
+            )
 
 
 # ------------------------------------------------------------------------------------- residual
@@ -116,23 +120,42 @@ def jacobian_values(model, q: np.ndarray) -> np.ndarray:
     if model.pins.count:
         pr = _Pair(qe, model.pins)
         one = np.ones_like(pr.phi_i)
-        vals.append(np.stack([-one, pr.si[..., 1], one, -pr.sj[..., 1],
-                              -one, -pr.si[..., 0], one, pr.sj[..., 0]], axis=-1).reshape(B, -1))
+        vals.append(
+            np.stack(
+                [-one, pr.si[..., 1], one, -pr.sj[..., 1], -one, -pr.si[..., 0], one, pr.sj[..., 0]], axis=-1
+            ).reshape(B, -1)
+        )
     if model.sliders.count:
         fam = model.sliders
         pr = _Pair(qe, fam)
         n = rotate(pr.phi_i, fam.ni)
         one = np.ones_like(pr.phi_i)
-        vals.append(np.stack([-n[..., 0], -n[..., 1], cross(n, pr.d) - cross(pr.si, n),
-                              n[..., 0], n[..., 1], cross(pr.sj, n), -one, one], axis=-1).reshape(B, -1))
+        vals.append(
+            np.stack(
+                [
+                    -n[..., 0],
+                    -n[..., 1],
+                    cross(n, pr.d) - cross(pr.si, n),
+                    n[..., 0],
+                    n[..., 1],
+                    cross(pr.sj, n),
+                    -one,
+                    one,
+                ],
+                axis=-1,
+            ).reshape(B, -1)
+        )
     if model.angle_drivers.count:
         k = model.angle_drivers.count
         vals.append(np.tile(np.array([-1.0, 1.0]), (B, k)))
     if model.distance_drivers.count:
         pr = _Pair(qe, model.distance_drivers)
         d = pr.d
-        vals.append(np.stack([-d[..., 0], -d[..., 1], -dot(d, perp(pr.si)),
-                              d[..., 0], d[..., 1], dot(d, perp(pr.sj))], axis=-1).reshape(B, -1))
+        vals.append(
+            np.stack(
+                [-d[..., 0], -d[..., 1], -dot(d, perp(pr.si)), d[..., 0], d[..., 1], dot(d, perp(pr.sj))], axis=-1
+            ).reshape(B, -1)
+        )
     full = np.concatenate(vals, axis=1) if vals else np.zeros((B, 0))
     return full[:, model.jac_keep]
 
@@ -176,8 +199,11 @@ def gamma(model, q: np.ndarray, qd: np.ndarray, f: np.ndarray, fd: np.ndarray, f
         fam = model.sliders
         pr = _Pair(qe, fam, qde)
         n = rotate(pr.phi_i, fam.ni)
-        g1 = (pr.w_i**2 * dot(n, pr.d) - 2 * pr.w_i * dot(perp(n), pr.dd)
-              + dot(n, (pr.w_j**2)[..., None] * pr.sj - (pr.w_i**2)[..., None] * pr.si))
+        g1 = (
+            pr.w_i**2 * dot(n, pr.d)
+            - 2 * pr.w_i * dot(perp(n), pr.dd)
+            + dot(n, (pr.w_j**2)[..., None] * pr.sj - (pr.w_i**2)[..., None] * pr.si)
+        )
         parts.append(np.stack([g1, np.zeros_like(g1)], axis=-1).reshape(B, -1))
     if model.angle_drivers.count:
         parts.append(fdd[:, model.angle_drivers.driver])
@@ -185,8 +211,12 @@ def gamma(model, q: np.ndarray, qd: np.ndarray, f: np.ndarray, fd: np.ndarray, f
         fam = model.distance_drivers
         pr = _Pair(qe, fam, qde)
         fi, fdi, fddi = f[:, fam.driver], fd[:, fam.driver], fdd[:, fam.driver]
-        g = (-dot(pr.dd, pr.dd) + dot(pr.d, (pr.w_j**2)[..., None] * pr.sj - (pr.w_i**2)[..., None] * pr.si)
-             + fdi**2 + fi * fddi)
+        g = (
+            -dot(pr.dd, pr.dd)
+            + dot(pr.d, (pr.w_j**2)[..., None] * pr.sj - (pr.w_i**2)[..., None] * pr.si)
+            + fdi**2
+            + fi * fddi
+        )
         parts.append(g)
     return np.concatenate(parts, axis=1) if parts else np.zeros((B, 0))
 
@@ -228,8 +258,9 @@ def driver_rates(model, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
     return out
 
 
-def point_kinematics(model, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
-                     bodies: np.ndarray, local: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def point_kinematics(
+    model, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, bodies: np.ndarray, local: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Global position, velocity and acceleration (B, P, 2) of points `local` (P, 2) on `bodies` (P,)."""
     qe, qde, qdde = extend(model, q), extend(model, qd), extend(model, qdd)
     phi = qe[:, bodies, 2]

@@ -23,8 +23,9 @@ class Data:
     @classmethod
     def zeros(cls, model) -> Data:
         n, m, nd = model.n_coords, model.n_rows, model.functions.count
-        return cls(0.0, model.q_ref.copy(), np.zeros(n), np.zeros(n), np.zeros(m), np.zeros(nd), np.zeros(nd),
-                   np.zeros(nd))
+        return cls(
+            0.0, model.q_ref.copy(), np.zeros(n), np.zeros(n), np.zeros(m), np.zeros(nd), np.zeros(nd), np.zeros(nd)
+        )
 
 
 @dataclass
@@ -49,6 +50,8 @@ class Trajectory:
         return len(self.time)
 
     def truncated(self, n: int) -> Trajectory:
-        cut = {k: (getattr(self, k)[:n] if getattr(self, k) is not None else None)
-               for k in ("time", "q", "qd", "qdd", "f", "fd", "fdd", "lam")}
+        cut = {
+            k: (getattr(self, k)[:n] if getattr(self, k) is not None else None)
+            for k in ("time", "q", "qd", "qdd", "f", "fd", "fdd", "lam")
+        }
         return Trajectory(**cut, status=self.status, message=self.message, details=self.details, stats=self.stats)

@@ -20,7 +20,7 @@ import numpy as np
 
 from horseleg_cli.core import constraints as C
 from horseleg_cli.core.data import Trajectory
-from horseleg_cli.core.linsolve import choose, SparseLU
+from horseleg_cli.core.linsolve import SparseLU, choose
 from horseleg_cli.errors import LockupError, NumericalError, RunInterrupted
 from horseleg_cli.model.functions import DriverFunctions
 
@@ -86,8 +86,12 @@ def _spring_state(model, qe, qde):
     phi_i, phi_j = qe[:, sp.bi, 2], qe[:, sp.bj, 2]
     arm_i, arm_j = C.rotate(phi_i, sp.si), C.rotate(phi_j, sp.sj)
     d = qe[:, sp.bj, :2] + arm_j - qe[:, sp.bi, :2] - arm_i
-    dd = (qde[:, sp.bj, :2] + qde[:, sp.bj, 2][..., None] * C.perp(arm_j)
-          - qde[:, sp.bi, :2] - qde[:, sp.bi, 2][..., None] * C.perp(arm_i))
+    dd = (
+        qde[:, sp.bj, :2]
+        + qde[:, sp.bj, 2][..., None] * C.perp(arm_j)
+        - qde[:, sp.bi, :2]
+        - qde[:, sp.bi, 2][..., None] * C.perp(arm_i)
+    )
     L = np.hypot(d[..., 0], d[..., 1])
     u = d / np.maximum(L, 1e-15)[..., None]
     tension = sp.stiffness * (L - sp.free_length) + sp.damping * C.dot(u, dd) - sp.actuator
@@ -105,7 +109,7 @@ def energies(model, q: np.ndarray, qd: np.ndarray, gravity: np.ndarray) -> tuple
     qe = C.extend(model, q)
     sp = model.springs
     if sp.count:
-        d = (qe[:, sp.bj, :2] + C.rotate(qe[:, sp.bj, 2], sp.sj) - qe[:, sp.bi, :2] - C.rotate(qe[:, sp.bi, 2], sp.si))
+        d = qe[:, sp.bj, :2] + C.rotate(qe[:, sp.bj, 2], sp.sj) - qe[:, sp.bi, :2] - C.rotate(qe[:, sp.bi, 2], sp.si)
         L = np.hypot(d[..., 0], d[..., 1])
         V = V + (0.5 * sp.stiffness * (L - sp.free_length) ** 2 - sp.actuator * L).sum(axis=1)
     to = model.torsions
@@ -197,8 +201,10 @@ class EquationsOfMotion:
             try:
                 sol = np.linalg.solve(K, rhs)
             except np.linalg.LinAlgError:
-                raise LockupError(f"the equations of motion are singular at t = {t:.6g} s "
-                                  "(the constraints lost rank, or a body without mass is left free)") from None
+                raise LockupError(
+                    f"the equations of motion are singular at t = {t:.6g} s "
+                    "(the constraints lost rank, or a body without mass is left free)"
+                ) from None
         return sol[:n], sol[n:]
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
@@ -207,8 +213,9 @@ class EquationsOfMotion:
         return np.concatenate([y[n:], qdd])
 
 
-def project_velocities(model, q: np.ndarray, qd: np.ndarray, functions: DriverFunctions, t: float,
-                       given: np.ndarray | None = None) -> np.ndarray:
+def project_velocities(
+    model, q: np.ndarray, qd: np.ndarray, functions: DriverFunctions, t: float, given: np.ndarray | None = None
+) -> np.ndarray:
     """Initial velocities consistent with the constraints, Phi_q qd = -Phi_t.
 
     The constraints hold exactly. Within the motions they leave free, the components the file
@@ -236,9 +243,16 @@ def project_velocities(model, q: np.ndarray, qd: np.ndarray, functions: DriverFu
     return (y_p + N @ z) / cs
 
 
-def forward_dynamics(model, times: np.ndarray, q0: np.ndarray, qd0: np.ndarray, gravity: np.ndarray,
-                     settings: DynamicSettings = DynamicSettings(), functions: DriverFunctions | None = None,
-                     progress: Callable[[int, int], None] | None = None) -> Trajectory:
+def forward_dynamics(
+    model,
+    times: np.ndarray,
+    q0: np.ndarray,
+    qd0: np.ndarray,
+    gravity: np.ndarray,
+    settings: DynamicSettings = DynamicSettings(),
+    functions: DriverFunctions | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> Trajectory:
     """Integrate from (q0, qd0) and return samples at `times` (with qdd and lambda at each)."""
     functions = functions or model.functions
     eom = EquationsOfMotion(model, functions, gravity, settings)
@@ -282,16 +296,25 @@ def forward_dynamics(model, times: np.ndarray, q0: np.ndarray, qd0: np.ndarray, 
         else:
             from scipy.integrate import solve_ivp
 
-            sol = solve_ivp(eom.rhs, (times[0], times[-1]), np.concatenate([q0, qd0]), method=method,
-                            t_eval=times, rtol=settings.rtol, atol=settings.atol)
+            sol = solve_ivp(
+                eom.rhs,
+                (times[0], times[-1]),
+                np.concatenate([q0, qd0]),
+                method=method,
+                t_eval=times,
+                rtol=settings.rtol,
+                atol=settings.atol,
+            )
             if sol.status != 0 or sol.y.shape[1] != N:
                 got = sol.y.shape[1]
                 for k in range(got):
                     Q[k], QD[k] = sol.y[:n, k], sol.y[n:, k]
                     QDD[k], LAM[k] = eom.accelerations(times[k], Q[k], QD[k])
                 k = got
-                raise NumericalError(f"the {method} integrator stopped at t = {sol.t[-1]:.6g} s: {sol.message}",
-                                     status="integrator_failed")
+                raise NumericalError(
+                    f"the {method} integrator stopped at t = {sol.t[-1]:.6g} s: {sol.message}",
+                    status="integrator_failed",
+                )
             for k in range(N):
                 Q[k], QD[k] = sol.y[:n, k], sol.y[n:, k]
                 QDD[k], LAM[k] = eom.accelerations(times[k], Q[k], QD[k])
@@ -310,6 +333,8 @@ def forward_dynamics(model, times: np.ndarray, q0: np.ndarray, qd0: np.ndarray, 
 
 def _check_finite(model, t, q, qd, limit):
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))) or np.max(np.abs(q)) > limit:
-        raise NumericalError(f"the simulation diverged at t = {t:.6g} s (coordinates beyond {limit:.3g} m or "
-                             "not finite); try a smaller --dt, another --integrator, or Baumgarte stabilisation",
-                             status="diverged")
+        raise NumericalError(
+            f"the simulation diverged at t = {t:.6g} s (coordinates beyond {limit:.3g} m or "
+            "not finite); try a smaller --dt, another --integrator, or Baumgarte stabilisation",
+            status="diverged",
+        )

@@ -158,8 +158,9 @@ def assemble_reference(model, settings: KinematicSettings = KinematicSettings())
     return q, f_ref
 
 
-def continue_drivers(model, q: np.ndarray, f_from: np.ndarray, f_to: np.ndarray,
-                     settings: KinematicSettings = KinematicSettings()) -> np.ndarray:
+def continue_drivers(
+    model, q: np.ndarray, f_from: np.ndarray, f_to: np.ndarray, settings: KinematicSettings = KinematicSettings()
+) -> np.ndarray:
     """Move the drivers from f_from to f_to in steps of at most 5 degrees / 1 mm, on the branch."""
     delta = f_to - f_from
     steps = 0
@@ -200,8 +201,10 @@ def _check_branch(model, q_old, q_pred, q_new, sign, f, when: str, ratio: float 
     if corr > ratio * step + 1e-9 * model.length_scale:
         raise BranchJumpError(
             f"the solution jumped to another assembly branch while {when} (at {_describe_drivers(model, f)})",
-            details=[f"Newton moved the predicted pose by {corr:.3g} m for a step of {step:.3g} m",
-                     "take a smaller time step, or check the geometry near this pose"],
+            details=[
+                f"Newton moved the predicted pose by {corr:.3g} m for a step of {step:.3g} m",
+                "take a smaller time step, or check the geometry near this pose",
+            ],
         )
     if sign is not None:
         s = (lu or DenseLU(C.jacobian(model, q_new[None])[0])).det_sign()
@@ -214,9 +217,13 @@ def _check_branch(model, q_old, q_pred, q_new, sign, f, when: str, ratio: float 
             )
 
 
-def initial_position(model, functions: DriverFunctions | None = None, t0: float = 0.0,
-                     settings: KinematicSettings = KinematicSettings(),
-                     assembled: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+def initial_position(
+    model,
+    functions: DriverFunctions | None = None,
+    t0: float = 0.0,
+    settings: KinematicSettings = KinematicSettings(),
+    assembled: tuple[np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:
     """The assembled pose at time t0: reference assembly (or the one given), then continuation of
     the drivers."""
     functions = functions or model.functions
@@ -298,9 +305,15 @@ def _extrapolate(times: np.ndarray, Q: np.ndarray, k: int) -> np.ndarray:
     return w @ qs
 
 
-def solve_kinematics(model, times: np.ndarray, functions: DriverFunctions | None = None,
-                     settings: KinematicSettings = KinematicSettings(), progress: Progress | None = None,
-                     q_start: np.ndarray | None = None, chunk: int = 2048) -> Trajectory:
+def solve_kinematics(
+    model,
+    times: np.ndarray,
+    functions: DriverFunctions | None = None,
+    settings: KinematicSettings = KinematicSettings(),
+    progress: Progress | None = None,
+    q_start: np.ndarray | None = None,
+    chunk: int = 2048,
+) -> Trajectory:
     """Positions, velocities and accelerations at every time in `times`.
 
     The positions are solved in time order (each Newton warm-started by extrapolation and iterated
@@ -340,8 +353,17 @@ def solve_kinematics(model, times: np.ndarray, functions: DriverFunctions | None
                             details=[f"joints involved: {', '.join(involved_owners(model, J, F[k]))}"],
                         )
                 lu = _ScaledLU(model, q, F[k])
-                _check_branch(model, Q[k - 1], q_pred, q, sign, F[k], f"stepping to t = {times[k]:.6g} s",
-                              settings.branch_ratio, lu.lu)
+                _check_branch(
+                    model,
+                    Q[k - 1],
+                    q_pred,
+                    q,
+                    sign,
+                    F[k],
+                    f"stepping to t = {times[k]:.6g} s",
+                    settings.branch_ratio,
+                    lu.lu,
+                )
             rc = lu.lu.rcond()
             if rc < settings.lockup_rcond:
                 raise LockupError(

@@ -337,7 +337,10 @@ class _Compiler:
                 if body.lengths is not None:
                     a, b, c = (x * s.length for x in body.lengths)  # PQ, QR, RP
                     if a >= b + c or b >= a + c or c >= a + b:
-                        self.fail((*path, "lengths"), f"triangle '{bname}': sides {body.lengths} violate the triangle inequality")
+                        self.fail(
+                            (*path, "lengths"),
+                            f"triangle '{bname}': sides {body.lengths} violate the triangle inequality",
+                        )
                         continue
                     u = placed[Q] - placed[P]
                     un = float(np.hypot(*u))
@@ -363,7 +366,12 @@ class _Compiler:
                 ms = np.array(lens) * rho
                 m = float(ms.sum())
                 com = (ms[:, None] * np.array(mids)).sum(0) / m
-                J = float(sum(mk * Lk**2 / 12 + mk * np.sum((mid - com) ** 2) for mk, Lk, mid in zip(ms, lens, mids, strict=True)))
+                J = float(
+                    sum(
+                        mk * Lk**2 / 12 + mk * np.sum((mid - com) ** 2)
+                        for mk, Lk, mid in zip(ms, lens, mids, strict=True)
+                    )
+                )
             else:
                 m = body.mass * s.mass
                 com = placed[body.com] if isinstance(body.com, str) else np.array(body.com, float) * s.length
@@ -498,8 +506,12 @@ def compile_model(loaded: LoadedSpec) -> Model:
             if body is None:
                 both = [b for b in c.body_names if (b, drv.axle) in c.local and (b, drv.pin) in c.local]
                 if len(both) != 1:
-                    c.fail(path, f"driver '{dname}': {'no' if not both else 'more than one'} body carries both "
-                           f"'{drv.axle}' and '{drv.pin}'" + (f" ({', '.join(both)}); name one with body:" if both else ""))
+                    c.fail(
+                        path,
+                        f"driver '{dname}': {'no' if not both else 'more than one'} body carries both "
+                        f"'{drv.axle}' and '{drv.pin}'"
+                        + (f" ({', '.join(both)}); name one with body:" if both else ""),
+                    )
                     continue
                 body = both[0]
             rel = drv.relative_to
@@ -525,8 +537,10 @@ def compile_model(loaded: LoadedSpec) -> Model:
             bodies = drv.bodies or (c.carrier(drv.points[0]), c.carrier(drv.points[1]))
             for k, (b, p) in enumerate(zip(bodies, drv.points, strict=True)):
                 if not b or (b, p) not in c.local:
-                    c.fail((*path, "points", k), f"driver '{dname}': point '{p}' is not carried by "
-                           f"{'any body' if not b else repr(b)}")
+                    c.fail(
+                        (*path, "points", k),
+                        f"driver '{dname}': point '{p}' is not carried by {'any body' if not b else repr(b)}",
+                    )
             if c.problems:
                 continue
             dd["bi"].append(bi_of[bodies[0]])
@@ -581,24 +595,56 @@ def compile_model(loaded: LoadedSpec) -> Model:
 
     a = spec.analysis
     gravity = np.array(a.gravity, float) * s.length if a.gravity is not None else np.array([0.0, -STANDARD_GRAVITY])
-    analysis = AnalysisDefaults(a.type, a.t_end, a.dt, _frozen(gravity), a.baumgarte.alpha, a.baumgarte.beta,
-                                a.integrator, a.rtol, a.atol)
+    analysis = AnalysisDefaults(
+        a.type, a.t_end, a.dt, _frozen(gravity), a.baumgarte.alpha, a.baumgarte.beta, a.integrator, a.rtol, a.atol
+    )
 
-    pins = PinFamily(_frozen_int(pin["bi"]), _frozen_int(pin["bj"]), _frozen(np.reshape(pin["si"], (-1, 2))),
-                     _frozen(np.reshape(pin["sj"], (-1, 2))), _frozen_int(pin["joint"]), _frozen(pin["friction"]))
-    sliders = SliderFamily(_frozen_int(sl["bi"]), _frozen_int(sl["bj"]), _frozen(np.reshape(sl["si"], (-1, 2))),
-                           _frozen(np.reshape(sl["sj"], (-1, 2))), _frozen(np.reshape(sl["ni"], (-1, 2))),
-                           _frozen(sl["phi0"]), _frozen_int(sl["joint"]))
-    angle_drivers = AngleDriverFamily(_frozen_int(ad["bi"]), _frozen_int(ad["bj"]), _frozen(ad["offset"]),
-                                      _frozen_int(ad["driver"]))
-    distance_drivers = DistanceDriverFamily(_frozen_int(dd["bi"]), _frozen_int(dd["bj"]),
-                                            _frozen(np.reshape(dd["si"], (-1, 2))),
-                                            _frozen(np.reshape(dd["sj"], (-1, 2))), _frozen_int(dd["driver"]))
-    springs = SpringFamily(_frozen_int(sp["bi"]), _frozen_int(sp["bj"]), _frozen(np.reshape(sp["si"], (-1, 2))),
-                           _frozen(np.reshape(sp["sj"], (-1, 2))), _frozen(sp["stiffness"]), _frozen(sp["damping"]),
-                           _frozen(sp["free_length"]), _frozen(sp["actuator"]), tuple(sp_names))
-    torsions = TorsionFamily(_frozen_int(to["bi"]), _frozen_int(to["bj"]), _frozen(to["stiffness"]),
-                             _frozen(to["damping"]), _frozen(to["free_angle"]), tuple(to_names))
+    pins = PinFamily(
+        _frozen_int(pin["bi"]),
+        _frozen_int(pin["bj"]),
+        _frozen(np.reshape(pin["si"], (-1, 2))),
+        _frozen(np.reshape(pin["sj"], (-1, 2))),
+        _frozen_int(pin["joint"]),
+        _frozen(pin["friction"]),
+    )
+    sliders = SliderFamily(
+        _frozen_int(sl["bi"]),
+        _frozen_int(sl["bj"]),
+        _frozen(np.reshape(sl["si"], (-1, 2))),
+        _frozen(np.reshape(sl["sj"], (-1, 2))),
+        _frozen(np.reshape(sl["ni"], (-1, 2))),
+        _frozen(sl["phi0"]),
+        _frozen_int(sl["joint"]),
+    )
+    angle_drivers = AngleDriverFamily(
+        _frozen_int(ad["bi"]), _frozen_int(ad["bj"]), _frozen(ad["offset"]), _frozen_int(ad["driver"])
+    )
+    distance_drivers = DistanceDriverFamily(
+        _frozen_int(dd["bi"]),
+        _frozen_int(dd["bj"]),
+        _frozen(np.reshape(dd["si"], (-1, 2))),
+        _frozen(np.reshape(dd["sj"], (-1, 2))),
+        _frozen_int(dd["driver"]),
+    )
+    springs = SpringFamily(
+        _frozen_int(sp["bi"]),
+        _frozen_int(sp["bj"]),
+        _frozen(np.reshape(sp["si"], (-1, 2))),
+        _frozen(np.reshape(sp["sj"], (-1, 2))),
+        _frozen(sp["stiffness"]),
+        _frozen(sp["damping"]),
+        _frozen(sp["free_length"]),
+        _frozen(sp["actuator"]),
+        tuple(sp_names),
+    )
+    torsions = TorsionFamily(
+        _frozen_int(to["bi"]),
+        _frozen_int(to["bj"]),
+        _frozen(to["stiffness"]),
+        _frozen(to["damping"]),
+        _frozen(to["free_angle"]),
+        tuple(to_names),
+    )
 
     # constraint row layout: pins, sliders, angle drivers, distance drivers
     offsets = {"pins": 0}
@@ -645,9 +691,13 @@ def compile_model(loaded: LoadedSpec) -> Model:
         distance_drivers=distance_drivers,
         springs=springs,
         torsions=torsions,
-        body_forces=BodyForceFamily(_frozen_int(bf["body"]), _frozen(np.reshape(bf["local"], (-1, 2))),
-                                    _frozen(np.reshape(bf["force"], (-1, 2))), _frozen(bf["torque"]),
-                                    tuple(bf["names"])),
+        body_forces=BodyForceFamily(
+            _frozen_int(bf["body"]),
+            _frozen(np.reshape(bf["local"], (-1, 2))),
+            _frozen(np.reshape(bf["force"], (-1, 2))),
+            _frozen(bf["torque"]),
+            tuple(bf["names"]),
+        ),
         drivers=tuple(drivers_out),
         functions=DriverFunctions(_frozen(np.reshape(abcwp, (-1, 5))), tuple(tables)),
         analysis=analysis,

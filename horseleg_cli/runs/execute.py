@@ -65,7 +65,11 @@ class RunOptions:
 
     def given(self) -> dict[str, Any]:
         """The options the user set, for the run's attributes."""
-        return {k: v for k, v in dataclasses.asdict(self).items() if v is not None and not (k == "linear_solver" and v == "auto")}
+        return {
+            k: v
+            for k, v in dataclasses.asdict(self).items()
+            if v is not None and not (k == "linear_solver" and v == "auto")
+        }
 
 
 @dataclass(frozen=True)
@@ -111,8 +115,10 @@ def resolve_drivers(model: Model, loaded: LoadedSpec, settings: tuple[tuple[str,
         if name not in names:
             from horseleg_cli.spec.load import suggest
 
-            raise SpecError("--driver", [("", f"no driver named '{name}'{suggest(name, names)}; drivers: "
-                                          f"{', '.join(names) or 'none'}")])
+            raise SpecError(
+                "--driver",
+                [("", f"no driver named '{name}'{suggest(name, names)}; drivers: {', '.join(names) or 'none'}")],
+            )
         d = model.driver(name)
         scale = model.units.angle if d.kind == "rotational" else model.units.length
         if value in d.levels:
@@ -122,8 +128,10 @@ def resolve_drivers(model: Model, loaded: LoadedSpec, settings: tuple[tuple[str,
                 si, level = float(value) * scale, None
             except ValueError:
                 allowed = ", ".join(d.levels) if d.levels else "none declared"
-                raise SpecError("--driver", [("", f"driver '{name}': '{value}' is neither a number nor a level "
-                                              f"(levels: {allowed})")]) from None
+                raise SpecError(
+                    "--driver",
+                    [("", f"driver '{name}': '{value}' is neither a number nor a level (levels: {allowed})")],
+                ) from None
             if not math.isfinite(si):
                 raise SpecError("--driver", [("", f"driver '{name}': '{value}' is not a finite number")])
         functions = functions.with_constant(d.column, si)
@@ -158,15 +166,16 @@ def execute(request: RunRequest, progress: Callable[[int, int], None] | None = N
         integrator=opts.integrator or a.integrator,
         alpha=a.alpha if opts.alpha is None else opts.alpha,
         beta=(a.beta if opts.alpha is None else None) if opts.beta is None else opts.beta,
-        rtol=_first(opts.rtol, a.rtol), atol=_first(opts.atol, a.atol), linear_solver=opts.linear_solver,
+        rtol=_first(opts.rtol, a.rtol),
+        atol=_first(opts.atol, a.atol),
+        linear_solver=opts.linear_solver,
     )
     gravity = a.gravity
     status, message, details, code = "ok", "", [], 0
     try:
         q0 = K.initial_position(model, functions, float(times[0]), assembled=assembled)
         if analysis == "dynamic":
-            qd0 = D.project_velocities(model, q0, model.qd_init, functions, float(times[0]),
-                                       model.qd_init_given)
+            qd0 = D.project_velocities(model, q0, model.qd_init, functions, float(times[0]), model.qd_init_given)
             traj = D.forward_dynamics(model, times, q0, qd0, gravity, settings, functions, progress)
         else:
             traj = K.solve_kinematics(model, times, functions, progress=progress, q_start=q0)
@@ -177,11 +186,18 @@ def execute(request: RunRequest, progress: Callable[[int, int], None] | None = N
     if analysis == "inverse" and len(traj):
         traj.lam = D.inverse_dynamics(model, traj, gravity)
     attrs: dict[str, Any] = {
-        "analysis": analysis, "status": status, "dt": dt, "t_end": t_end, "mechanism": model.name,
-        "samples": len(traj), "message": message,
+        "analysis": analysis,
+        "status": status,
+        "dt": dt,
+        "t_end": t_end,
+        "mechanism": model.name,
+        "samples": len(traj),
+        "message": message,
         "period": period if period is not None else float("nan"),
-        "end_effector": model.end_effector or "", "reference_point": model.reference_point or "",
-        "total_mass": model.total_mass, "mobility": model.mobility,
+        "end_effector": model.end_effector or "",
+        "reference_point": model.reference_point or "",
+        "total_mass": model.total_mass,
+        "mobility": model.mobility,
     }
     if analysis == "dynamic":
         attrs.update(integrator=settings.integrator, alpha=settings.alpha, beta=settings.beta_value)

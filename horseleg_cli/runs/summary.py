@@ -32,8 +32,10 @@ def run_metrics(attrs: dict[str, Any], fetch: Fetch, has: Has, rule: GroundRule)
     if len(time) < 3:
         return None, "the run holds too few samples"
     if time[-1] - time[0] < period - 0.5 * float(np.median(np.diff(time))):
-        return None, (f"the run covers {time[-1] - time[0]:.4g} s, shorter than one crank period "
-                      f"T = {period:.4g} s; simulate with --t-end {period:.6g} or more")
+        return None, (
+            f"the run covers {time[-1] - time[0]:.4g} s, shorter than one crank period "
+            f"T = {period:.4g} s; simulate with --t-end {period:.6g} or more"
+        )
     metrics: dict[str, Any] = {}
     ee = attrs.get("end_effector") or ""
     if ee:
@@ -41,14 +43,22 @@ def run_metrics(attrs: dict[str, Any], fetch: Fetch, has: Has, rule: GroundRule)
         ref_y = None
         if ref and has(f"points/{ref}/position"):
             ref_y = float(fetch(f"points/{ref}/position")[-1, 1])
-        g = gait_metrics(time, fetch(f"points/{ee}/position"), fetch(f"points/{ee}/velocity"),
-                         fetch(f"points/{ee}/acceleration"), period=period, rule=rule, reference_y=ref_y)
+        g = gait_metrics(
+            time,
+            fetch(f"points/{ee}/position"),
+            fetch(f"points/{ee}/velocity"),
+            fetch(f"points/{ee}/acceleration"),
+            period=period,
+            rule=rule,
+            reference_y=ref_y,
+        )
         metrics.update(g.to_json())
     drivers = {}
     for name in attrs.get("driver_names") or []:
         if has(f"drivers/{name}/effort"):
-            drivers[name] = driver_metrics(time, fetch(f"drivers/{name}/effort"), fetch(f"drivers/{name}/power"),
-                                           period=period)
+            drivers[name] = driver_metrics(
+                time, fetch(f"drivers/{name}/effort"), fetch(f"drivers/{name}/power"), period=period
+            )
     if drivers:
         metrics["drivers"] = drivers
     if has("constraint_violation"):

@@ -57,8 +57,17 @@ def expand_values(text: str, what: str) -> list:
 
 def parse_axis(kind: str, text: str, option: str | None = None) -> Axis:
     option = option or ("--driver" if kind == "driver" else "--set")
+    example = "L3=min,max" if kind == "driver" else "bodies.crank.length=0.02,0.03"
     if "=" not in text:
-        raise SpecError(option, [("", f"'{text}' is not NAME=V1,V2,... (e.g. {'L3=min,max' if kind == 'driver' else 'bodies.crank.length=0.02,0.03'})")])
+        raise SpecError(
+            option,
+            [
+                (
+                    "",
+                    f"'{text}' is not NAME=V1,V2,... (e.g. {example})",
+                )
+            ],
+        )
     name, values = text.split("=", 1)
     return Axis(kind, name.strip(), tuple(expand_values(values, option)), option)
 
@@ -78,14 +87,24 @@ def plan(text: str, file: str, axes: Sequence[Axis], options: RunOptions) -> lis
             continue
         if a.name not in drivers:
             names = list(drivers)
-            raise SpecError(a.option, [("", f"no driver named '{a.name}'{suggest(a.name, names)}; "
-                                          f"drivers: {', '.join(names) or 'none'}")])
+            raise SpecError(
+                a.option,
+                [("", f"no driver named '{a.name}'{suggest(a.name, names)}; drivers: {', '.join(names) or 'none'}")],
+            )
         d = drivers[a.name]
         for v in a.values:
             if isinstance(v, str) and v not in d.levels:
                 allowed = ", ".join(d.levels) if d.levels else "none declared"
-                raise SpecError(a.option, [("", f"driver '{a.name}' has no level '{v}'{suggest(v, d.levels)}; "
-                                              f"levels: {allowed}; or give numbers in the file's units")])
+                raise SpecError(
+                    a.option,
+                    [
+                        (
+                            "",
+                            f"driver '{a.name}' has no level '{v}'{suggest(v, d.levels)}; "
+                            f"levels: {allowed}; or give numbers in the file's units",
+                        )
+                    ],
+                )
     for a in axes:  # every override value must give a valid file
         if a.kind == "set":
             for v in a.values:
@@ -116,14 +135,27 @@ def run_one(request: RunRequest) -> SweepResult:
         return SweepResult(request.index, outcome.record, outcome.status, outcome.message)
     except HorselegError as exc:
         msg = str(exc).replace("\n", "; ")
-        record = RunRecord(run_name(request.index, request.label),
-                           {"analysis": request.options.analysis or "", "status": "error", "message": msg,
-                            "samples": 0, "parameters": {}}, {})
+        record = RunRecord(
+            run_name(request.index, request.label),
+            {
+                "analysis": request.options.analysis or "",
+                "status": "error",
+                "message": msg,
+                "samples": 0,
+                "parameters": {},
+            },
+            {},
+        )
         return SweepResult(request.index, record, "error", msg)
 
 
-def run_all(requests: Sequence[RunRequest], *, jobs: int = 1, scheduler: str | None = None,
-            on_result: Callable[[SweepResult], None] | None = None) -> list[SweepResult]:
+def run_all(
+    requests: Sequence[RunRequest],
+    *,
+    jobs: int = 1,
+    scheduler: str | None = None,
+    on_result: Callable[[SweepResult], None] | None = None,
+) -> list[SweepResult]:
     """Run every request; `on_result` sees each result as it arrives (any order); the list comes
     back in run order."""
     results: list[SweepResult | None] = [None] * len(requests)
@@ -134,7 +166,8 @@ def run_all(requests: Sequence[RunRequest], *, jobs: int = 1, scheduler: str | N
             on_result(r)
 
     if scheduler:
-        from distributed import Client, as_completed as dask_completed
+        from distributed import Client
+        from distributed import as_completed as dask_completed
 
         with Client(scheduler, timeout="20s") as client:
             futures = client.map(run_one, list(requests), pure=False)

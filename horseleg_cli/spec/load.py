@@ -144,8 +144,13 @@ def _is_known_field(node: dict, parts: tuple) -> bool:
     return parts[-1] in _allowed_fields(parts[:-1], node)
 
 
-_UNIONS = {"bodies": schema.Body, "joints": schema.Joint, "drivers": schema.Driver, "forces": schema.Force,
-           "function": schema.Function}
+_UNIONS = {
+    "bodies": schema.Body,
+    "joints": schema.Joint,
+    "drivers": schema.Driver,
+    "forces": schema.Force,
+    "function": schema.Function,
+}
 
 
 def _allowed_fields(parent: tuple, node: dict) -> set[str]:
@@ -263,7 +268,9 @@ def check_names(spec: MechanismSpec) -> list[tuple[Path, str]]:
 
     carried: dict[str, set[str]] = {GROUND: set(spec.ground)}
     if GROUND in bodies:
-        problems.append((("bodies", GROUND), "'ground' is reserved for the fixed frame; list fixed points under ground"))
+        problems.append(
+            (("bodies", GROUND), "'ground' is reserved for the fixed frame; list fixed points under ground")
+        )
     for i, name in enumerate(spec.ground):
         need_point(("ground", i), name, "ground")
     _no_repeats(problems, ("ground",), spec.ground, "ground lists point")
@@ -282,9 +289,13 @@ def check_names(spec: MechanismSpec) -> list[tuple[Path, str]]:
         for i, b in enumerate(joint.bodies):
             need_body(("joints", jname, "bodies", i), b, f"joint '{jname}'")
             if b in carried and at not in carried[b] and isinstance(joint, schema.RevoluteJoint):
-                problems.append((("joints", jname, "bodies", i),
-                                 f"joint '{jname}' pins point '{at}' on body '{b}', which does not carry it"
-                                 f" (add '{at}' to the points of '{b}')"))
+                problems.append(
+                    (
+                        ("joints", jname, "bodies", i),
+                        f"joint '{jname}' pins point '{at}' on body '{b}', which does not carry it"
+                        f" (add '{at}' to the points of '{b}')",
+                    )
+                )
         _no_repeats(problems, ("joints", jname, "bodies"), list(joint.bodies), f"joint '{jname}' lists body")
         if isinstance(joint, schema.TranslationalJoint) and math.hypot(*joint.axis) == 0:
             problems.append((("joints", jname, "axis"), "the sliding axis must not be zero"))
@@ -306,8 +317,13 @@ def check_names(spec: MechanismSpec) -> list[tuple[Path, str]]:
                 problems.append((base, f"driver '{dname}' needs a function or a level"))
             if drv.level is not None and drv.level not in (drv.levels or {}):
                 declared = ", ".join(drv.levels or {}) or "none declared"
-                problems.append(((*base, "level"), f"level '{drv.level}' is not in levels"
-                                 f"{suggest(drv.level, drv.levels or {})} (levels: {declared})"))
+                problems.append(
+                    (
+                        (*base, "level"),
+                        f"level '{drv.level}' is not in levels"
+                        f"{suggest(drv.level, drv.levels or {})} (levels: {declared})",
+                    )
+                )
             if drv.function is not None and drv.level is not None:
                 problems.append(((*base, "level"), "give either function or level, not both"))
     for fname, force in spec.forces.items():

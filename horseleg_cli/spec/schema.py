@@ -72,9 +72,7 @@ class TableFunction(Strict):
     periodic: bool = False
 
 
-Function = Annotated[
-    ConstantFunction | LinearFunction | HarmonicFunction | TableFunction, Field(discriminator="type")
-]
+Function = Annotated[ConstantFunction | LinearFunction | HarmonicFunction | TableFunction, Field(discriminator="type")]
 
 
 # ----------------------------------------------------------------------------------------- bodies

@@ -80,8 +80,10 @@ def load_yaml(text: str, file: str) -> tuple[Any, SourceMap]:
     except RecursionError:
         raise YamlProblem("the YAML nests too deeply") from None
     if node is None:
-        raise YamlProblem("the file holds no fields (it is empty or only comments); expected a mapping with "
-                          "schema_version, points, bodies, ...")
+        raise YamlProblem(
+            "the file holds no fields (it is empty or only comments); expected a mapping with "
+            "schema_version, points, bodies, ..."
+        )
     if not isinstance(node, yaml.MappingNode):
         kind = "a list" if isinstance(node, yaml.SequenceNode) else "a single value"
         raise YamlProblem(f"the file holds {kind}, not a mapping of fields", *_mark(node))
@@ -99,8 +101,9 @@ def load_yaml(text: str, file: str) -> tuple[Any, SourceMap]:
 MAX_DEPTH = 40  # a mechanism file nests 5 or 6 levels; deeper is a mistake or an attack
 
 
-def _build(node: yaml.Node, path: Path, smap: SourceMap, constructor: yaml.constructor.SafeConstructor,
-           active: tuple[int, ...]) -> Any:
+def _build(
+    node: yaml.Node, path: Path, smap: SourceMap, constructor: yaml.constructor.SafeConstructor, active: tuple[int, ...]
+) -> Any:
     smap.marks[path] = _mark(node)
     if id(node) in active:
         raise YamlProblem("a YAML alias refers to itself", *_mark(node))
@@ -121,9 +124,7 @@ def _build(node: yaml.Node, path: Path, smap: SourceMap, constructor: yaml.const
             if key in first_seen:
                 line, _ = first_seen[key]
                 where = format_path(path) or "the top level"
-                raise YamlProblem(
-                    f"duplicate key '{key}' in {where} (first given at line {line})", *_mark(key_node)
-                )
+                raise YamlProblem(f"duplicate key '{key}' in {where} (first given at line {line})", *_mark(key_node))
             first_seen[key] = _mark(key_node)
             smap.key_marks[(*path, key)] = _mark(key_node)
             out[key] = _build(value_node, (*path, key), smap, constructor, active)
