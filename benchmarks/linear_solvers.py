@@ -29,10 +29,27 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+def _threads_from_argv(argv: list[str]) -> str | None:
+    """--threads N must act before numpy loads OpenBLAS, so it is read here, ahead of the imports."""
+    for i, a in enumerate(argv):
+        if a == "--threads" and i + 1 < len(argv):
+            return argv[i + 1]
+        if a.startswith("--threads="):
+            return a.split("=", 1)[1]
+    return None
+
+
+_THREADS = _threads_from_argv(sys.argv[1:]) if __name__ == "__main__" else None
+if _THREADS and _THREADS != "default":
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = _THREADS
 
 import numpy as np  # noqa: E402
 import scipy.linalg as sla  # noqa: E402
@@ -321,10 +338,13 @@ def part3(cases: list[KKTCase], repeat: int, min_time: float) -> str:
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer sizes and rounds (about 20 s)")
+    ap.add_argument("--threads", default="default",
+                    help="BLAS threads (sets OPENBLAS_NUM_THREADS before numpy loads); 'default' leaves it alone")
     args = ap.parse_args(argv)
     repeat, min_time = (3, 0.01) if args.quick else (7, 0.02)
     print("## Linear solvers\n")
     print(machine_info())
+    print(f"BLAS threads: OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset (OpenBLAS uses every core)')}")
     print(f"rounds per figure: {repeat} (median), each round >= {min_time * 1e3:.0f} ms of calls; "
           f"current SPARSE_THRESHOLD = {linsolve.SPARSE_THRESHOLD}\n", flush=True)
     cases = build_cases(args.quick)
