@@ -80,7 +80,8 @@ def table(headers: list[str], rows: list[list[object]], align: str | None = None
             out.append(v.ljust(w) if a == "l" else v.rjust(w))
         return "| " + " | ".join(out) + " |"
 
-    sep = "|" + "|".join(("-" * (w + 1) + ":") if a == "r" else ("-" * (w + 2)) for w, a in zip(widths, align, strict=True)) + "|"
+    sep = "|" + "|".join(("-" * (w + 1) + ":") if a == "r" else ("-" * (w + 2))
+                         for w, a in zip(widths, align, strict=True)) + "|"
     return "\n".join([line(headers), sep, *(line(r) for r in cells)])
 
 

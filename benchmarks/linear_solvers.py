@@ -55,8 +55,8 @@ import numpy as np  # noqa: E402
 import scipy.linalg as sla  # noqa: E402
 import scipy.sparse as sp  # noqa: E402
 import scipy.sparse.linalg as spla  # noqa: E402
-
 from _common import compile_text, fmt_time, machine_info, multi_leg_text, per_call, table  # noqa: E402
+
 from horseleg_cli.core import constraints as C  # noqa: E402
 from horseleg_cli.core import dynamics as D  # noqa: E402
 from horseleg_cli.core import kinematics as K  # noqa: E402
@@ -113,68 +113,70 @@ class PrecomputedSparseLU:
         self.indices = rows[order].astype(np.int32)
         self.indptr = np.concatenate([[0], np.cumsum(np.bincount(newcol, minlength=shape[1]))]).astype(np.int32)
         self.shape = shape
+        self.rows, self.cols = rows, cols
+
+    def factor(self, values):
+        A = sp.csc_matrix((values[self.order], self.indices, self.indptr), shape=self.shape)
+        return linsolve._SparseFactor(spla.splu(A, permc_spec="NATURAL"), self.perm_c)
 
     def factor_solve(self, values, b):
-        A = sp.csc_matrix((values[self.order], self.indices, self.indptr), shape=self.shape)
-        y = spla.splu(A, permc_spec="NATURAL").solve(b)
-        x = np.empty_like(y)
-        x[self.perm_c] = y
-        return x
+        return self.factor(values).solve(b)
+
+
+def single_methods(c: KKTCase) -> dict:
+    """The one-system methods a-e and d*, each a function of no arguments: values -> solution."""
+    buf = np.zeros((c.size, c.size))
+    r, k, v, b, shape = c.rows, c.cols, c.vals, c.rhs, (c.size, c.size)
+    slu = SparseLU(r, k, shape)
+    pre = PrecomputedSparseLU(r, k, shape)
+
+    def a_np():
+        buf[r, k] = v
+        return np.linalg.solve(buf, b)
+
+    def b_scipy():
+        buf[r, k] = v
+        return sla.lu_solve(sla.lu_factor(buf), b)
+
+    def c_dense():
+        buf[r, k] = v
+        return DenseLU(buf).solve(b)
+
+    def d_sparse():
+        return slu.factor(v).solve(b)
+
+    def e_splu():
+        return spla.splu(sp.csc_matrix((v, (r, k)), shape=shape)).solve(b)
+
+    def d_star():
+        return pre.factor_solve(v, b)
+
+    return {"a": a_np, "b": b_scipy, "c": c_dense, "d": d_sparse, "e": e_splu, "d*": d_star}
 
 
 def part1(cases: list[KKTCase], repeat: int, min_time: float) -> tuple[list[dict], str]:
     results = []
     for c in cases:
-        buf = np.zeros((c.size, c.size))
-        r, k = c.rows, c.cols
-        v, b = c.vals, c.rhs
-
-        def a_np():
-            buf[r, k] = v
-            return np.linalg.solve(buf, b)
-
-        def b_scipy():
-            buf[r, k] = v
-            return sla.lu_solve(sla.lu_factor(buf), b)
-
-        def c_dense():
-            buf[r, k] = v
-            return DenseLU(buf).solve(b)
-
-        slu = SparseLU(r, k, (c.size, c.size))
-
-        def d_sparse():
-            return slu.factor(v).solve(b)
-
-        def e_splu():
-            return spla.splu(sp.csc_matrix((v, (r, k)), shape=(c.size, c.size))).solve(b)
-
-        pre = PrecomputedSparseLU(r, k, (c.size, c.size))
-
-        def d_star():
-            return pre.factor_solve(v, b)
-
-        # every method must give the same answer before it is timed
-        x_ref = np.linalg.solve(_dense(c), b)
-        for f in (b_scipy, c_dense, d_sparse, e_splu, d_star):
+        methods = single_methods(c)
+        x_ref = np.linalg.solve(_dense(c), c.rhs)  # every method must give the same answer before it is timed
+        for key, f in methods.items():
             err = np.max(np.abs(f() - x_ref)) / max(1.0, np.max(np.abs(x_ref)))
-            assert err < 1e-8, (c.label, f.__name__, err)
-        big = c.size > 600
-        rep = max(3, repeat - 2) if big else repeat
+            assert err < 1e-8, (c.label, key, err)
+        rep = max(3, repeat - 4) if c.size > 600 else repeat
         row = {"case": c.label, "size": c.size, "nnz": c.nnz}
-        for key, f in (("a", a_np), ("b", b_scipy), ("c", c_dense), ("d", d_sparse), ("e", e_splu), ("d*", d_star)):
+        for key, f in methods.items():
             row[key] = per_call(f, repeat=rep, min_time=min_time)
-        row["g_dense"], row["g_sparse"] = eom_times(c, rep, min_time)
+        row["g_dense"], row["g_sparse"], row["g_star"] = eom_times(c, rep, min_time)
         results.append(row)
         print(f"  measured {c.label:28s} KKT {c.size:5d}", file=sys.stderr, flush=True)
     hdr = ["system", "KKT size", "nnz", "a np.solve", "b lu_factor", "c DenseLU", "d SparseLU", "e splu",
-           "d* (exp.)", "best dense / d", "g EOM dense", "g EOM sparse", "g dense/sparse"]
+           "d* (exp.)", "best dense / d", "g EOM dense", "g EOM sparse", "g dense/sparse", "g EOM sparse d*"]
     rows = []
     for r in results:
         best_dense = min(r["a"], r["b"], r["c"])
         rows.append([r["case"], r["size"], r["nnz"], *(fmt_time(r[k]) for k in ("a", "b", "c", "d", "e", "d*")),
                      f"{best_dense / r['d']:.2f}", fmt_time(r["g_dense"]), fmt_time(r["g_sparse"]),
-                     f"{r['g_dense'] / r['g_sparse']:.2f}"])
+                     f"{r['g_dense'] / r['g_sparse']:.2f}", fmt_time(r["g_star"])])
     return results, table(hdr, rows, "l" + "r" * (len(hdr) - 1))
 
 
@@ -184,22 +186,26 @@ def _dense(c: KKTCase) -> np.ndarray:
     return A
 
 
-def eom_times(c: KKTCase, repeat: int, min_time: float) -> tuple[float, float]:
-    """EquationsOfMotion.accelerations, dense and sparse, at the assembled pose with projected rates."""
+def eom_times(c: KKTCase, repeat: int, min_time: float) -> tuple[float, float, float]:
+    """EquationsOfMotion.accelerations, dense, sparse, and sparse with the d* factorisation swapped
+    in (an experiment), at the assembled pose with projected rates."""
     model = c.model
     gravity = np.array([0.0, -9.81])
     qd = D.project_velocities(model, c.q, np.zeros(model.n_coords), model.functions, 0.0)
     out = []
-    for solver in ("dense", "sparse"):
-        eom = D.EquationsOfMotion(model, model.functions, gravity, D.DynamicSettings(linear_solver=solver))
+    for solver in ("dense", "sparse", "sparse*"):
+        eom = D.EquationsOfMotion(model, model.functions, gravity,
+                                  D.DynamicSettings(linear_solver=solver.rstrip("*")))
+        if solver == "sparse*":
+            eom.sparse = PrecomputedSparseLU(eom.sparse.rows, eom.sparse.cols, eom.sparse.shape)
         out.append(per_call(lambda e=eom: e.accelerations(0.1, c.q, qd), repeat=repeat, min_time=min_time))
-    return out[0], out[1]
+    return out[0], out[1], out[2]
 
 
 def crossover(results: list[dict], dense_key, sparse_key) -> tuple[float | None, str]:
     """The size above which sparse stays faster than dense, log-interpolated between the two sizes
     that bracket the last sign change."""
-    pts = sorted(((r["size"], dense_key(r) / sparse_key(r)) for r in results))
+    pts = sorted((r["size"], dense_key(r) / sparse_key(r)) for r in results)
     if all(ratio > 1 for _, ratio in pts):
         return pts[0][0], "sparse wins at every size measured"
     if all(ratio <= 1 for _, ratio in pts):
@@ -234,6 +240,39 @@ def sample_systems(model, B: int, kind: str) -> tuple[np.ndarray, np.ndarray, np
     return rows, cols, vals, rhs
 
 
+def batch_methods(rows, cols, V, R) -> dict:
+    """B systems of one pattern (values V (B, nnz), right-hand sides R (B, size)) solved together."""
+    B, size = R.shape
+    stack = np.zeros((B, size, size))
+    bidx = np.repeat(np.arange(B), len(rows))
+    rr, cc = np.tile(rows, B), np.tile(cols, B)
+    brow = (rows[None, :] + size * np.arange(B)[:, None]).ravel()
+    bcol = (cols[None, :] + size * np.arange(B)[:, None]).ravel()
+    shape = (B * size, B * size)
+    reused = SparseLU(brow, bcol, shape)
+
+    def batched():
+        stack[bidx, rr, cc] = V.ravel()
+        return np.linalg.solve(stack, R[..., None])[..., 0]
+
+    def splu():
+        A = sp.csc_matrix((V.ravel(), (brow, bcol)), shape=shape)
+        return spla.splu(A).solve(R.ravel()).reshape(B, size)
+
+    def block_reused():
+        return reused.factor(V.ravel()).solve(R.ravel()).reshape(B, size)
+
+    def loop():  # one DenseLU per system in a Python loop: what batching replaces
+        buf = np.zeros((size, size))
+        out = np.empty_like(R)
+        for i in range(B):
+            buf[rows, cols] = V[i]
+            out[i] = DenseLU(buf).solve(R[i])
+        return out
+
+    return {"batched": batched, "splu": splu, "reused": block_reused, "loop": loop}
+
+
 def part2(quick: bool, repeat: int, min_time: float) -> tuple[list[dict], str]:
     systems = [("Jansen Phi_q", JANSEN, 1, "jac"), ("Jansen KKT", JANSEN, 1, "kkt"),
                ("horse-size KKT (2 Jansen)", JANSEN, 2, "kkt")]
@@ -247,44 +286,15 @@ def part2(quick: bool, repeat: int, min_time: float) -> tuple[list[dict], str]:
         rows, cols, vals, rhs = sample_systems(model, max(Bs), kind)
         size = rhs.shape[1]
         for B in Bs:
-            V, R = vals[:B], rhs[:B]
-            stack = np.zeros((B, size, size))
-            bidx = np.repeat(np.arange(B), len(rows))
-            rr, cc = np.tile(rows, B), np.tile(cols, B)
-
-            def batched():
-                stack[bidx, rr, cc] = V.ravel()
-                return np.linalg.solve(stack, R[..., None])[..., 0]
-
-            brow = (rows[None, :] + size * np.arange(B)[:, None]).ravel()
-            bcol = (cols[None, :] + size * np.arange(B)[:, None]).ravel()
-            shape = (B * size, B * size)
-
-            def block_splu():
-                A = sp.csc_matrix((V.ravel(), (brow, bcol)), shape=shape)
-                return spla.splu(A).solve(R.ravel()).reshape(B, size)
-
-            reused = SparseLU(brow, bcol, shape)
-
-            def block_reused():
-                return reused.factor(V.ravel()).solve(R.ravel()).reshape(B, size)
-
-            def loop_dense():  # one DenseLU per system, a Python loop: the baseline batching replaces
-                buf = np.zeros((size, size))
-                out = np.empty_like(R)
-                for i in range(B):
-                    buf[rows, cols] = V[i]
-                    out[i] = DenseLU(buf).solve(R[i])
-                return out
-
-            ref = batched()
-            for f in (block_splu, block_reused, loop_dense):
-                assert np.max(np.abs(f() - ref)) < 1e-7 * max(1.0, np.max(np.abs(ref))), (label, B, f.__name__)
+            methods = batch_methods(rows, cols, vals[:B], rhs[:B])
+            ref = methods["batched"]()
+            for key, f in methods.items():
+                err = np.max(np.abs(f() - ref)) / max(1.0, np.max(np.abs(ref)))
+                assert err < 1e-7, (label, B, key, err)
             rep = 3 if B * size * size > 4e6 else repeat
-            row = {"system": label, "size": size, "B": B}
-            for key, f in (("batched", batched), ("splu", block_splu), ("reused", block_reused), ("loop", loop_dense)):
+            row = {"system": label, "size": size, "B": B, "loop": float("nan")}
+            for key, f in methods.items():
                 if key == "loop" and B > 256:
-                    row[key] = float("nan")
                     continue
                 row[key] = per_call(f, repeat=rep, min_time=min_time) / B
             results.append(row)
@@ -297,6 +307,32 @@ def part2(quick: bool, repeat: int, min_time: float) -> tuple[list[dict], str]:
 
 
 # ------------------------------------------------------------------------ part 3: Phi_q alone
+def jacobian_methods(c: KKTCase):
+    model = c.model
+    jv = C.jacobian_values(model, c.q[None])[0]
+    n = model.n_coords
+    buf = np.zeros((n, n))
+    b = np.random.default_rng(3).standard_normal(n)
+    r, k = model.jac_rows, model.jac_cols
+    slu = SparseLU(r, k, (n, n))
+
+    def dense():
+        buf[r, k] = jv
+        return DenseLU(buf).solve(b)
+
+    def dense_rcond():
+        buf[r, k] = jv
+        lu = DenseLU(buf)
+        lu.rcond()
+        lu.det_sign()
+        return lu.solve(b)
+
+    def sparse():
+        return slu.factor(jv).solve(b)
+
+    return dense, dense_rcond, sparse
+
+
 def part3(cases: list[KKTCase], repeat: int, min_time: float) -> str:
     """The kinematic loop factorises the square Phi_q (dense DenseLU, always) at every step."""
     rows = []
@@ -305,29 +341,8 @@ def part3(cases: list[KKTCase], repeat: int, min_time: float) -> str:
         if not c.label.endswith(("Jansen legs", "Jansen leg", "(horse-leg size)")) or c.n in seen:
             continue
         seen.add(c.n)
-        model = c.model
-        jv = C.jacobian_values(model, c.q[None])[0]
-        n = model.n_coords
-        buf = np.zeros((n, n))
-        b = np.random.default_rng(3).standard_normal(n)
-        r, k = model.jac_rows, model.jac_cols
-
-        def dense():
-            buf[r, k] = jv
-            return DenseLU(buf).solve(b)
-
-        def dense_rcond():
-            buf[r, k] = jv
-            lu = DenseLU(buf)
-            lu.rcond()
-            lu.det_sign()
-            return lu.solve(b)
-
-        slu = SparseLU(r, k, (n, n))
-
-        def sparse():
-            return slu.factor(jv).solve(b)
-
+        n = c.model.n_coords
+        dense, dense_rcond, sparse = jacobian_methods(c)
         rep = 3 if n > 300 else repeat
         td, tdr, ts = (per_call(f, repeat=rep, min_time=min_time) for f in (dense, dense_rcond, sparse))
         rows.append([c.label, n, fmt_time(td), fmt_time(tdr), fmt_time(ts), f"{td / ts:.2f}"])
@@ -335,16 +350,67 @@ def part3(cases: list[KKTCase], repeat: int, min_time: float) -> str:
                   "dense / sparse"], rows)
 
 
+# ----------------------------------------------------------------------- part 4: BLAS threads
+PROBE_LEGS = (1, 2, 4, 8, 16, 24)
+
+
+def probe(quick: bool) -> None:
+    """(Run in a child process with the BLAS threads set.) Dense KKT solve and the whole dense EOM
+    call, per Jansen-leg count; prints one JSON line."""
+    import json
+
+    repeat, min_time = (3, 0.01) if quick else (5, 0.01)
+    out = {}
+    for N in PROBE_LEGS[:4] if quick else PROBE_LEGS:
+        c = KKTCase(str(N), compile_text(multi_leg_text(JANSEN[0], N, JANSEN[1])))
+        buf = np.zeros((c.size, c.size))
+
+        def solve(c=c, buf=buf):
+            buf[c.rows, c.cols] = c.vals
+            return np.linalg.solve(buf, c.rhs)
+
+        g_dense, _, _ = (eom_times(c, repeat, min_time) if N <= 8 else (float("nan"),) * 3)
+        out[N] = (c.size, per_call(solve, repeat=repeat, min_time=min_time), g_dense)
+    print(json.dumps(out))
+
+
+def part4(quick: bool) -> str:
+    import json
+    import subprocess
+
+    res = {}
+    for threads in ("1", "default"):
+        env = dict(os.environ)
+        for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+            env.pop(var, None)
+        cmd = [sys.executable, __file__, "--probe", "--threads", threads] + (["--quick"] if quick else [])
+        proc = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
+        res[threads] = json.loads(proc.stdout.strip().splitlines()[-1])
+    rows = []
+    for N, (size, t1, g1) in res["1"].items():
+        _, td, gd = res["default"][N]
+        rows.append([f"{N} Jansen leg(s)", size, fmt_time(t1), fmt_time(td), f"{td / t1:.1f}",
+                     fmt_time(g1), fmt_time(gd)])
+    return table(["system", "KKT size", "np.solve, 1 thread", f"np.solve, default ({os.cpu_count()})",
+                  "default / 1", "EOM dense, 1 thread", "EOM dense, default"], rows)
+
+
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer sizes and rounds (about 20 s)")
     ap.add_argument("--threads", default="default",
                     help="BLAS threads (sets OPENBLAS_NUM_THREADS before numpy loads); 'default' leaves it alone")
+    ap.add_argument("--probe", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--no-thread-probe", action="store_true", help="skip part 4 (BLAS threads 1 vs default)")
     args = ap.parse_args(argv)
-    repeat, min_time = (3, 0.01) if args.quick else (7, 0.02)
+    if args.probe:
+        probe(args.quick)
+        return {}
+    repeat, min_time = (3, 0.01) if args.quick else (9, 0.01)
     print("## Linear solvers\n")
     print(machine_info())
-    print(f"BLAS threads: OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset (OpenBLAS uses every core)')}")
+    threads = os.environ.get("OPENBLAS_NUM_THREADS", "unset (OpenBLAS uses every core)")
+    print(f"BLAS threads: OPENBLAS_NUM_THREADS={threads}")
     print(f"rounds per figure: {repeat} (median), each round >= {min_time * 1e3:.0f} ms of calls; "
           f"current SPARSE_THRESHOLD = {linsolve.SPARSE_THRESHOLD}\n", flush=True)
     cases = build_cases(args.quick)
@@ -367,6 +433,10 @@ def main(argv: list[str] | None = None) -> dict:
     print("### 3. The square Phi_q of the kinematic loop (one factor+solve per step)\n")
     print(part3(cases, repeat, min_time))
     print()
+    if not args.no_thread_probe:
+        print("### 4. BLAS threads: dense solve with OPENBLAS_NUM_THREADS=1 vs OpenBLAS's default\n")
+        print(part4(args.quick))
+        print()
     return {"part1": res1, "part2": res2, "crossover_solve": x_solve, "crossover_eom": x_eom, "recommended": rec}
 
 

@@ -339,6 +339,46 @@ def test_collinear_point_on_a_bar_is_collapsed():
     assert res["cycle_rank"] == 1 and len(res["loops"]) == 1  # M on the output bar is no loop
 
 
+ROCKER_WITH_TAIL = HEAD.format(name="rocker_with_tail") + """
+points:
+  O1: [0.0, 0.0]
+  O2: [0.3, 0.0]
+  A: [0.05, 0.0]
+  D: [0.3, 0.1]
+  C: [0.3, 0.2]
+ground: [O1, O2]
+bodies:
+  crank:  {type: bar, points: [O1, A], density: 1.0}
+  link:   {type: bar, points: [A, D], density: 1.0}
+  rocker: {type: bar, points: [O2, C, D], density: 1.0}
+joints:
+  O1: {type: revolute, bodies: [ground, crank]}
+  A:  {type: revolute, bodies: [crank, link]}
+  D:  {type: revolute, bodies: [link, rocker]}
+  O2: {type: revolute, bodies: [ground, rocker]}
+drivers:
+  crank:
+    type: rotational
+    axle: O1
+    pin: A
+    function: {type: linear, value: 0.0, rate: 114.59155902616465}
+loops:
+  five: {joints: [O1, A, D, C, O2], input: [O1, A], output: [O2, C]}
+analysis: {type: kinematic, t_end: 3.14159, dt: 0.001}
+"""
+
+
+def test_point_on_the_line_beyond_its_neighbour_is_kept():
+    # D lies between C and O2 on the rocker, so C (neighbours D and O2) is not between them: the
+    # paper's O1-A-D-C-O2 reading, a 5R
+    res = _run(ROCKER_WITH_TAIL, "<tail>")
+    lp = _loop(res, "five")
+    assert lp["reduced_joints"] == ["O1", "A", "D", "C", "O2"] and lp["collapsed"] == []
+    assert lp["type"] == "5R" and lp["label"] == "engineering"
+    assert any("both loop sides lie on 'rocker'" in n for n in lp["notes"])
+    assert res["cycle_rank"] == 1 and len(res["loops"]) == 1  # the declared loop spans the one cycle
+
+
 THREE_BAR = HEAD.format(name="three_bar") + """
 points:
   O1: [0.0, 0.0]
@@ -481,3 +521,14 @@ def test_horse_leg_table_2():
     assert [lp["name"] for lp in declared] == list(TABLE_2)
     for lp in declared:
         assert (lp["type"], lp["label"]) == TABLE_2[lp["name"]], lp["name"]
+        assert lp["transmission"]["linear"] is (lp["label"] == "biological")
+    for name in ("three_bar", "five_bar"):  # crank-driven rows: α turns fully at both lengths
+        for level in ("min", "max"):
+            assert _loop(res, name)["ranges"][level]["alpha_deg"] == [0.0, 360.0]
+
+
+def test_loop_visiting_a_joint_twice_is_reported_not_classified():
+    text = (MECH / "fourbar_crank_rocker.yaml").read_text().replace(
+        "joints: [O, A, B, Q]", "joints: [O, A, O, Q]")
+    lp = _loop(_run(text, "<twice>"), "fourbar")
+    assert lp["type"] is None and any("twice" in n for n in lp["notes"])

@@ -344,7 +344,7 @@ def events(y, dth):
     return stance
 
 
-W = dict(t2=1.0, depth=1.0, duty=1.0, height=1.0, dip=1.0, qual=1.0)  # objective weights
+W = dict(t2=1.0, depth=1.0, duty=1.0, height=20.0, dip=100.0, qual=1.0, hang=0.0)  # objective weights
 ALL_DYADS = ("B", "C", "D", "F", "J")
 ALL_LOOPS = ("parallelogram_1", "parallelogram_2", "foot")
 
@@ -428,6 +428,11 @@ def evaluate(x, branches, defs, n_theta=240, n_dense=6, detail=False, gait=True,
     for n in ("H", "J", "I", "F", "E", "D", "C"):
         dip = np.maximum(ylow + 0.005 - pts[n][..., 1][:, :3].min(-1), 0).sum(-1)
         cost += W["dip"] * 1e3 * np.nan_to_num(dip, nan=1.0)
+    # a leg, not a tangle: the cannon hangs below the hock (J under F) and the toe below the fetlock
+    # (G under J) at every crank angle and level
+    hang = (np.maximum(pts["J"][..., 1] - pts["F"][..., 1] + 0.02, 0).max(axis=(1, 2))
+            + np.maximum(pts["G"][..., 1] - pts["J"][..., 1] + 0.01, 0).max(axis=(1, 2)))
+    cost += W["hang"] * 1e3 * np.nan_to_num(hang, nan=1.0)
     # qualitative at avg
     qual = qualitative(pts, dth, lev=1)
     cost += W["qual"] * 30.0 * qual["penalty"]
@@ -609,3 +614,339 @@ def fit(log=print, quick=False):
     _, d = evaluate(x[:, None], BRANCHES, None, n_theta=360, n_dense=6, detail=True)
     defs = {loop: ANGLE_CANDIDATES[loop][int(d["chosen"][loop][0])] for loop in ALL_LOOPS}
     return x, defs
+
+
+# ------------------------------------------------------------------------------------ report
+N_REPORT = 3600  # crank angles per cycle in the report (0.1 deg)
+
+
+def report(x, defs, n_theta=N_REPORT, n_dense=41):
+    """Every target of issue 4 at full resolution. Returns a nested dict of plain floats."""
+    x = np.asarray(x, float)
+    X = x[:, None]
+    g = {k: float(np.asarray(v).ravel()[0]) for k, v in derived(X).items()}
+    theta = np.linspace(0, 2 * np.pi, n_theta, endpoint=False)
+    dth = theta[1] - theta[0]
+    lv = [g["L3min"], g["L3avg"], g["L3max"]]
+    dense = list(np.linspace(g["L3min"], g["L3max"], n_dense))
+    L3 = np.array([lv + dense])
+    pts, margins, h2s = solve(X, theta, L3, BRANCHES)
+    out = {"lengths": g, "levels": dict(zip(LEVELS, lv))}
+    # assembly / full turn / singularity over the dense L3 set
+    h2 = min(float(np.min(h2s[k])) for k in ALL_DYADS)
+    mg = {k: float(np.degrees(np.arcsin(np.clip(np.min(margins[k]), 0, 1)))) for k in ALL_DYADS}
+    q1 = np.degrees(np.abs(ang3(pts["C"], np.broadcast_to(O2, pts["C"].shape), pts["F"])))
+    q2 = np.degrees(np.abs(ang3(pts["I"], pts["F"], pts["J"])))
+    out["assembly"] = {
+        "every_dyad_closes": bool(h2 > 0), "n_L3_values": len(lv) + n_dense, "n_crank_angles": n_theta,
+        "min_dyad_angle_deg": mg,
+        "parallelogram_1_interior_deg": [float(q1.min()), float(q1.max())],
+        "parallelogram_2_interior_deg": [float(q2.min()), float(q2.max())],
+    }
+    # Table 2
+    specs = {("three_bar", "alpha"): ("O1", "A"), ("three_bar", "beta"): ("O2", "B"),
+             ("five_bar", "alpha"): ("O1", "A"), ("five_bar", "beta"): ("O2", "C")}
+    for loop in ALL_LOOPS:
+        specs[(loop, "alpha")], specs[(loop, "beta")] = defs[loop]
+    t2 = {}
+    for (loop, which), spec in specs.items():
+        a = angle_series(pts, spec)[0]
+        t2[f"{loop}.{which}"] = {}
+        for li, lev in enumerate(LEVELS):
+            u = np.degrees(np.unwrap(a[li]))
+            lo, hi = float(u.min()), float(u.max())
+            if hi - lo > 359.0:
+                lo, hi = 0.0, 360.0
+            else:
+                sh = 360.0 * math.floor(lo / 360.0)
+                lo, hi = lo - sh, hi - sh
+            tgt = TABLE2.get((loop, which), {}).get(lev)
+            t2[f"{loop}.{which}"][lev] = {"range": [lo, hi], "target": list(tgt) if tgt else None,
+                                          "error": [lo - tgt[0], hi - tgt[1]] if tgt else None}
+    out["table2"] = t2
+    out["angle_specs"] = {f"{k[0]}.{k[1]}": list(v) for k, v in specs.items()}
+    # gait and qualitative at each level, dense monotonicity
+    y = pts["G"][0, :, :, 1]
+    depth = O2[1] - y.min(-1)
+    height = y.max(-1) - y.min(-1)
+    stride = np.ptp(pts["G"][0, :, :, 0], axis=-1)
+    duty = duty_exact(y)
+    out["gait"] = {lev: {"depth": float(depth[i]), "step_height": float(height[i]), "stride": float(stride[i]),
+                         "duty_factor": float(duty[i]), "ground_tolerance": float(TOL_PCT / 100 * height[i])}
+                   for i, lev in enumerate(LEVELS)}
+    dd, hh = depth[3:], height[3:]
+    out["monotone"] = {"depth_levels": bool(depth[0] < depth[1] < depth[2]),
+                       "step_height_levels": bool(height[0] < height[1] < height[2]),
+                       "depth_dense": bool(np.all(np.diff(dd) > 0)), "step_height_dense": bool(np.all(np.diff(hh) > 0))}
+    ylow = y.min(-1)
+    others = {n: float(np.min(pts[n][0, :, :, 1].min(-1) - ylow)) for n in "ABCDEFHIJ"}
+    out["toe_is_lowest"] = {"clearance_of_other_joints_m": others, "ok": bool(min(others.values()) > 0)}
+    qual = {}
+    for i, lev in enumerate(LEVELS):
+        q = qualitative({k: v[:, :3] for k, v in pts.items()}, dth, lev=i)
+        qual[lev] = {
+            "speed_rises_into_touchdown": bool(q["rise"][0] > 0), "rise_rel": float(q["rise"][0]),
+            "speed_drops_after_touchdown": bool(q["drop"][0] > 0), "drop_rel": float(q["drop"][0]),
+            "accel_peak_before_touchdown_T": float(q["acc_before"][0]),
+            "accel_peak_in_last_quarter_before_touchdown": bool(q["acc_ok"][0]),
+            "torque_mean_swing_Nm": float(q["tau_sw"][0]), "torque_mean_stance_Nm": float(q["tau_st"][0]),
+            "swing_fraction_torque_positive": float(q["frac_sw"][0]),
+            "stance_fraction_torque_negative": float(q["frac_st"][0]),
+            "speed_min": float(q["speed"][0].min()), "speed_max": float(q["speed"][0].max()),
+            "accel_max": float(q["acc"][0].max()),
+        }
+    out["qualitative"] = qual
+    # cross-check with the project's gait module when it exists (not used by the fit)
+    try:
+        from horseleg_cli.analysis.gait import GroundRule, gait_metrics
+
+        t = theta / OMEGA
+        chk = {}
+        for i, lev in enumerate(LEVELS):
+            m = gait_metrics(t, pts["G"][0, i], period=PERIOD, rule=GroundRule(percent=TOL_PCT), reference_y=O2[1])
+            chk[lev] = {"duty_factor": m.duty_factor, "depth_below_pivot": m.depth_below_pivot,
+                        "step_height": m.step_height}
+        out["gait_module_check"] = chk
+    except Exception as exc:  # pragma: no cover - optional
+        out["gait_module_check"] = f"unavailable: {exc}"
+    out["_pts_ref"] = {k: v[0, 1, 0] for k, v in pts.items()}  # reference pose: crank 0, L3 avg
+    return out
+
+
+def print_report(rep, log=print):
+    L = rep["levels"]
+    log(f"L3 levels: min {L['min']:.5f}  avg {L['avg']:.5f}  max {L['max']:.5f} m")
+    a = rep["assembly"]
+    log(f"assembly over {a['n_L3_values']} L3 values x {a['n_crank_angles']} crank angles: every dyad closes: "
+        f"{a['every_dyad_closes']}; smallest dyad angle (deg): "
+        + ", ".join(f"{k} {v:.1f}" for k, v in a["min_dyad_angle_deg"].items()))
+    log("Table 2 (deg)                      level  achieved          target            error")
+    for key, levs in rep["table2"].items():
+        for lev, r in levs.items():
+            if r["target"] is None:
+                continue
+            log(f"  {key:32s} {lev:4s}  {r['range'][0]:6.1f}-{r['range'][1]:6.1f}   "
+                f"{r['target'][0]:6.1f}-{r['target'][1]:6.1f}   {r['error'][0]:+5.1f} {r['error'][1]:+5.1f}")
+    log(f"gait (stance: y <= min y + {TOL_PCT:g} % of step height; one crank period)")
+    for i, lev in enumerate(LEVELS):
+        gm = rep["gait"][lev]
+        log(f"  {lev}: duty {gm['duty_factor']:.4f} (target {DUTY[i]}), depth {gm['depth']:.4f} m "
+            f"(target {DEPTH[i]}), step height {gm['step_height']:.4f} m, stride {gm['stride']:.4f} m")
+    log(f"monotone in L3: {rep['monotone']}")
+    log(f"toe is the lowest joint at its lowest point: {rep['toe_is_lowest']['ok']}")
+    for lev, q in rep["qualitative"].items():
+        log(f"  {lev}: speed rises into touchdown {q['speed_rises_into_touchdown']}, drops after "
+            f"{q['speed_drops_after_touchdown']}; |a| peak {q['accel_peak_before_touchdown_T']:.3f} T before touchdown; "
+            f"torque + in {100 * q['swing_fraction_torque_positive']:.0f} % of swing, - in "
+            f"{100 * q['stance_fraction_torque_negative']:.0f} % of stance")
+
+
+# ------------------------------------------------------------------------------ YAML in/out
+def _f(v):
+    return f"{float(v):.12g}"
+
+
+def write_yaml(x, defs, rep, path=YAML_PATH):
+    g = rep["lengths"]
+    P = rep["_pts_ref"]
+    P = {k: np.asarray(v, float) for k, v in P.items()}
+    P["O1"], P["O2"] = O1, O2
+    side = lambda a, b, c: float(np.linalg.norm(P[a] - P[b]))  # noqa: E731
+    L = rep["levels"]
+    gm = rep["gait"]
+    lines = []
+    w = lines.append
+    w("# yaml-language-server: $schema=../horseleg.schema.json")
+    w("#")
+    w("# The horse hind-limb linkage of the paper (seed/000, Figs. 1-2c, Tables 1-2), RECONSTRUCTED.")
+    w("# The paper publishes no link lengths: every number below was fitted by")
+    w("#   .venv/bin/python tools/reconstruct_horse_leg.py      (writes this file; --check re-scores it)")
+    w("# to the paper's Table 2 angle ranges, duty factors and depths. docs/horse_leg_model.md gives the")
+    w("# topology, the assumptions and every target beside what this geometry achieves (misses included).")
+    w("# Do not hand-edit the numbers: rerun the script.")
+    w("#")
+    w("# Units: metres, degrees, kilograms.")
+    w("# Topology: 14 moving bodies + ground, 20 pairwise pins (a pin joining k bodies counts k - 1):")
+    w("#   mobility 3*14 - 2*20 = 2, taken by the two drivers (crank at O1, distance driver L3 = |B - O2|).")
+    w("#   crank O1-A; 3-bar coupler A-B; upper triangle B-C-O2 (hip_link B-C, rocker O2-C; L3 is its")
+    w("#   third side, so at a fixed L3 it is rigid: beta_3 = beta_1 - const(L3), as in Table 2);")
+    w("#   5R loop O1-A-D-C-O2 (link_AD, link_DC); parallelogram 1 O2-F-E-C (tibia O2-F, cord_FE,")
+    w("#   cord_EC, rocker C-O2), F placed by the tibia and link_DF; parallelogram 2 I-F-J-H (the tibia")
+    w("#   carries I; cannon F-J, hoof side J-H, cord_HI), J placed by the cannon and cord_CJ;")
+    w("#   hoof triangle J-H-G with the toe G.")
+    w("# Reference pose (the coordinates below): crank angle 0 (A on +x of O1), L3 at its avg level.")
+    w("# Every body gives its length(s), so the coordinates only pick the assembly branch and")
+    w("# `--set bodies.<name>.length=...` changes a link. Both parallelograms are exact: cord_FE = rocker,")
+    w("# cord_EC = tibia O2-F, hoof J-H = tibia F-I, cord_HI = cannon.")
+    w("#")
+    w("# Mass model (an assumption, used only for torques): uniform slender bars with a linear density")
+    w("# per anatomical segment, kg/m; a triangle is the rigid union of its three bars:")
+    for seg, rho in DENSITY.items():
+        w(f"#   {seg:7s} {rho:5.2f} kg/m")
+    w("# (proximal limb heavy, distal limb light, tendons ~1/10 of bone, as in the horse hind limb,")
+    w("#  scaled to this ~0.3 m model; see docs/horse_leg_model.md).")
+    w("schema_version: 1")
+    w("name: horse_leg")
+    w("description: Horse hind-limb closed linkage with the L3 relative distance driver (reconstructed)")
+    w("units: {length: m, angle: deg, mass: kg}")
+    w("")
+    w("points:  # reference pose: crank angle 0, L3 = avg")
+    comments = {
+        "O1": "crank axle (ground)", "O2": "second ground pivot (paper: (-0.12, -0.15) m)", "A": "crank pin",
+        "B": "coupler end; L3 = |B - O2|", "C": "apex of the upper triangle B-C-O2; parallelogram-1 vertex",
+        "D": "5R-loop pin (link_AD, link_DC, link_DF)", "E": "parallelogram-1 vertex opposite O2",
+        "F": "hock: tibia end, shared vertex of both parallelograms", "I": "parallelogram-2 vertex on the tibia",
+        "J": "fetlock: cannon end, hoof vertex", "H": "hoof vertex (parallelogram 2)", "G": "toe (end effector)",
+    }
+    for n in ("O1", "O2", "A", "B", "C", "D", "E", "F", "I", "J", "H", "G"):
+        w(f"  {n}: [{_f(P[n][0])}, {_f(P[n][1])}]  # {comments[n]}")
+    w("")
+    w("ground: [O1, O2]")
+    w("")
+    w("bodies:")
+    for name, kind, names, seg in BODIES:
+        rho = DENSITY[seg]
+        if kind == "bar":
+            ln = side(names[0], names[1], None)
+            w(f"  {name}: {{type: bar, points: [{', '.join(names)}], length: {_f(ln)}, density: {rho}}}  # {seg}")
+        else:
+            a_, b_, c_ = names
+            ls = [side(a_, b_, None), side(b_, c_, None), side(c_, a_, None)]
+            w(f"  {name}: {{type: triangle, points: [{', '.join(names)}], "
+              f"lengths: [{', '.join(_f(v) for v in ls)}], density: {rho}}}  # {seg}; sides {a_}{b_}, {b_}{c_}, {c_}{a_}")
+    w("")
+    w("joints:  # a revolute joint's point is its name")
+    joints = {}
+    for name, kind, names, seg in BODIES:
+        for n in names:
+            joints.setdefault(n, []).append(name)
+    order = ("O1", "O2", "A", "B", "C", "D", "E", "F", "I", "J", "H")
+    npins = 0
+    for n in order:
+        bl = (["ground"] if n in ("O1", "O2") else []) + joints[n]
+        npins += len(bl) - 1
+        w(f"  {n}: {{type: revolute, bodies: [{', '.join(bl)}]}}")
+    w(f"  # {npins} pairwise pins: 3*{len(BODIES)} - 2*{npins} = {3 * len(BODIES) - 2 * npins}")
+    w("")
+    w("drivers:")
+    w("  crank:")
+    w("    type: rotational")
+    w("    axle: O1")
+    w("    pin: A")
+    w("    function: {type: linear, value: 0.0, rate: 114.59155902616465}  # 2 rad/s in deg/s")
+    w("  L3:  # the paper's relative distance driver between B and the ground pivot O2")
+    w("    type: distance")
+    w("    points: [B, O2]")
+    w(f"    levels: {{min: {_f(L['min'])}, avg: {_f(L['avg'])}, max: {_f(L['max'])}}}")
+    w("    level: avg")
+    w("    # min and max are fitted to the 3-bar rocker ranges of Table 2 (beta_1 = [O2, B]: 94-124 deg at")
+    w("    # min, 96-114 deg at max). avg is NOT the midpoint: it is a fitted fraction "
+      f"{float(x[IDX['avg_frac']]):.3f} of the way")
+    w("    # from min to max, chosen by the fit for the avg-level duty factor and depth.")
+    w("")
+    w("end_effector: G")
+    w("reference_point: O2")
+    w("")
+    w("loops:  # Table 2 of the paper; [P, Q] = ccw angle of P->Q from +x, [P, Q, R] = angle at Q from Q->P to Q->R")
+    w("  three_bar: {joints: [O1, A, B, O2], input: [O1, A], output: [O2, B]}  # B-O2 is the L3 driver")
+    pa, pb = defs["parallelogram_1"]
+    w("  # D is not on this loop here: in this reconstruction D is the 5R pin off the rocker C-O2, so the")
+    w("  # paper's five-point O2-F-E-C-D-O2 is the four-bar O2-F-E-C closed by the rocker (see docs).")
+    w(f"  parallelogram_1: {{joints: [O2, F, E, C], input: [{', '.join(pa)}], output: [{', '.join(pb)}]}}")
+    w("  five_bar: {joints: [O1, A, D, C, O2], input: [O1, A], output: [O2, C]}")
+    pa, pb = defs["parallelogram_2"]
+    w(f"  parallelogram_2: {{joints: [I, F, J, H], input: [{', '.join(pa)}], output: [{', '.join(pb)}]}}")
+    pa, pb = defs["foot"]
+    w(f"  foot: {{joints: [J, H, G], input: [{', '.join(pa)}], output: [{', '.join(pb)}]}}  # rigid: alpha - beta constant")
+    w("")
+    w("analysis:  # the paper's Table 1")
+    w("  type: kinematic")
+    w("  t_end: 4.0")
+    w("  dt: 0.001")
+    w("  integrator: euler")
+    w("  baumgarte: {alpha: 15.0}  # beta defaults to sqrt(2 alpha)")
+    w("")
+    w("gait:")
+    w('  ground_tolerance: "2%"  # stance: toe y <= min y + 2 % of the step height, the same rule for every run')
+    w("")
+    w("# Fit summary (tools/reconstruct_horse_leg.py; target in brackets):")
+    for i, lev in enumerate(LEVELS):
+        w(f"#   {lev}: duty {gm[lev]['duty_factor']:.3f} [{DUTY[i]}], depth below O2 {gm[lev]['depth']:.3f} m "
+          f"[{DEPTH[i]}], step height {gm[lev]['step_height']:.4f} m")
+    Path(path).write_text("\n".join(lines) + "\n")
+
+
+def read_yaml(path=YAML_PATH):
+    """Parameter vector and angle definitions back from a shipped YAML (lengths, offsets, branches)."""
+    import yaml
+
+    doc = yaml.safe_load(Path(path).read_text())
+    P = {k: np.array(v, float) for k, v in doc["points"].items()}
+    B = doc["bodies"]
+    ln = lambda b: float(B[b]["length"])  # noqa: E731
+    x = np.zeros(len(PNAMES))
+    lv = doc["drivers"]["L3"]["levels"]
+    x[IDX["r"]] = ln("crank")
+    x[IDX["AB"]] = ln("coupler")
+    x[IDX["L3min"]], x[IDX["L3max"]] = lv["min"], lv["max"]
+    x[IDX["avg_frac"]] = (lv["avg"] - lv["min"]) / (lv["max"] - lv["min"])
+    x[IDX["O2C"]] = ln("rocker")
+    x[IDX["BC"]] = ln("hip_link")
+    x[IDX["AD"]] = ln("link_AD")
+    x[IDX["CD"]] = ln("link_DC")
+    a, b, c = B["tibia"]["lengths"]  # O2F, FI, IO2
+    x[IDX["tib_ratio"]] = a / x[IDX["O2C"]]
+    x[IDX["DF"]] = ln("link_DF")
+    cr = lambda o, p, q: float(np.cross(P[p] - P[o], P[q] - P[o]))  # noqa: E731
+    xi = (a * a + c * c - b * b) / (2 * a)
+    yi = math.sqrt(max(c * c - xi * xi, 0.0)) * (1 if cr("O2", "F", "I") > 0 else -1)
+    x[IDX["iu"]], x[IDX["iv"]] = (xi - a) / a, yi / a
+    IF = math.hypot(xi - a, yi)
+    x[IDX["fj_ratio"]] = ln("cannon") / IF
+    x[IDX["CJ"]] = ln("cord_CJ")
+    jh, hg, gj = B["hoof"]["lengths"]
+    xg = (jh * jh + gj * gj - hg * hg) / (2 * jh)
+    yg = math.sqrt(max(gj * gj - xg * xg, 0.0)) * (1 if cr("J", "H", "G") > 0 else -1)
+    x[IDX["gu"]], x[IDX["gv"]] = xg, yg
+    # exactness of the parallelograms as shipped
+    par = {"cord_FE=rocker": ln("cord_FE") - ln("rocker"), "cord_EC=O2F": ln("cord_EC") - a,
+           "hoof JH=FI": jh - b, "cord_HI=cannon": ln("cord_HI") - ln("cannon")}
+    # branches from the reference coordinates (side of the new point w.r.t. P1->P2 of each dyad)
+    br = {"B": np.sign(cr("A", "O2", "B")), "C": np.sign(cr("B", "O2", "C")), "D": np.sign(cr("A", "C", "D")),
+          "F": np.sign(cr("O2", "D", "F")), "J": np.sign(cr("F", "C", "J"))}
+    loops = doc["loops"]
+    defs = {k: (tuple(loops[k]["input"]), tuple(loops[k]["output"])) for k in ALL_LOOPS}
+    return x, {k: int(v) for k, v in br.items()}, defs, par, doc
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--check", action="store_true", help="only score mechanisms/horse_leg.yaml as shipped")
+    ap.add_argument("--yaml", default=str(YAML_PATH), help="the YAML to write or check")
+    ap.add_argument("--json", help="also write the full report as JSON to this file")
+    args = ap.parse_args(argv)
+    t0 = time.time()
+    if args.check:
+        x, br, defs, par, _ = read_yaml(args.yaml)
+        if br != BRANCHES:
+            print(f"note: branches in the file {br} differ from the fit's {BRANCHES}; scoring the file's")
+            BRANCHES.update(br)
+        print("parallelogram exactness (m): " + ", ".join(f"{k} {v:+.1e}" for k, v in par.items()))
+    else:
+        x, defs = fit()
+    rep = report(x, defs)
+    if not args.check:
+        write_yaml(x, defs, rep, args.yaml)
+        print(f"wrote {args.yaml}")
+    print_report(rep)
+    if args.json:
+        import json
+
+        rep2 = {k: v for k, v in rep.items() if not k.startswith("_")}
+        Path(args.json).write_text(json.dumps(rep2, indent=1, default=float))
+    print(f"[{time.time() - t0:.0f} s]")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -96,6 +96,11 @@ def involved_owners(model, J: np.ndarray, f: np.ndarray, limit: int = 6) -> list
     return owners
 
 
+def _lockup(model, J: np.ndarray, f: np.ndarray, message: str) -> LockupError:
+    """A lock-up error naming the joints of the near-dependency of J."""
+    return LockupError(message, details=[f"joints involved: {', '.join(involved_owners(model, J, f))}"])
+
+
 def _describe_drivers(model, f: np.ndarray) -> str:
     parts = []
     for d in model.drivers:
@@ -177,12 +182,9 @@ def continue_drivers(
         q_pred = q + dq_ds
         q_new, it, err = newton(model, q_pred, f, settings.tolerance, settings.max_iterations)
         if not err <= settings.tolerance:
-            J = C.jacobian(model, q_new[None])[0]
-            raise LockupError(
-                f"cannot move the drivers from the reference pose to their values at t = 0: "
-                f"Newton fails at {_describe_drivers(model, f)}",
-                details=[f"joints involved: {', '.join(involved_owners(model, J, f))}"],
-            )
+            raise _lockup(model, C.jacobian(model, q_new[None])[0], f,
+                          "cannot move the drivers from the reference pose to their values at t = 0: "
+                          f"Newton fails at {_describe_drivers(model, f)}")
         _check_branch(model, q, q_pred, q_new, sign, f, "moving from the reference pose to t = 0")
         q = q_new
     return q
@@ -346,12 +348,9 @@ def solve_kinematics(
                     q, it, err = newton(model, q_pred, F[k], settings.tolerance, settings.max_iterations)
                     iterations += it
                     if not err <= settings.tolerance:
-                        J = C.jacobian(model, q[None])[0]
-                        raise LockupError(
-                            f"lock-up at t = {times[k]:.6g} s ({_describe_drivers(model, F[k])}): Newton did "
-                            f"not converge (residual {err:.3g})",
-                            details=[f"joints involved: {', '.join(involved_owners(model, J, F[k]))}"],
-                        )
+                        raise _lockup(model, C.jacobian(model, q[None])[0], F[k],
+                                      f"lock-up at t = {times[k]:.6g} s ({_describe_drivers(model, F[k])}): "
+                                      f"Newton did not converge (residual {err:.3g})")
                 lu = _ScaledLU(model, q, F[k])
                 _check_branch(
                     model,
@@ -366,11 +365,9 @@ def solve_kinematics(
                 )
             rc = lu.lu.rcond()
             if rc < settings.lockup_rcond:
-                raise LockupError(
-                    f"lock-up at t = {times[k]:.6g} s ({_describe_drivers(model, F[k])}): the constraint "
-                    f"Jacobian is singular (reciprocal condition {rc:.2g} < {settings.lockup_rcond:g})",
-                    details=[f"joints involved: {', '.join(involved_owners(model, lu.J, F[k]))}"],
-                )
+                raise _lockup(model, lu.J, F[k],
+                              f"lock-up at t = {times[k]:.6g} s ({_describe_drivers(model, F[k])}): the constraint "
+                              f"Jacobian is singular (reciprocal condition {rc:.2g} < {settings.lockup_rcond:g})")
             Q[k] = q
             if progress is not None and (k % every == 0 or k == N - 1):
                 progress(k + 1, N)

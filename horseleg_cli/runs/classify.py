@@ -25,14 +25,16 @@ the ground. An automatic loop through the ground starts at its first ground join
 ends with the ground side, as in ``[O, A, B, Q]``; otherwise it starts at its first joint in file
 order.
 
-**Collinear points.** Before a loop is classified, a joint that stays on the straight line through
-its two loop neighbours at *every* simulated sample of every level (within 1e-3 of the loop's
-perimeter; `analysis.classify.reduce_collinear`) is dropped, and its two sides become one straight
-side. That is the case of a point riding on a rigid bar between two of the bar's other points (e.g.
-D on the bar C–O2 in the five-point loop O2-F-E-C-D-O2, which then is the four-bar O2-F-E-C). The
-reported ``joints`` stay as declared; ``reduced_joints`` and ``collapsed`` say what was classified.
-A corner whose two sides lie on one body but are *not* collinear is kept (and noted). Loops with a
-translational joint are not reduced and not classified as four-bars.
+**Collinear points.** Before a loop is classified, a joint that lies on the straight segment
+*between* its two loop neighbours at *every* simulated sample of every level (off the line by at most
+1e-3 of the loop's perimeter, as `analysis.classify.reduce_collinear`, and projecting inside the
+segment) is dropped, and its two sides become one straight side. That is a point riding on a rigid
+bar between two of the bar's other points: D on the bar C–O2 turns the five-point loop
+O2-F-E-C-D-O2 into the four-bar O2-F-E-C. A joint on the line but beyond a neighbour is a real
+corner and is kept: with D between C and O2, C in the loop O1-A-D-C-O2 stays, and that loop is a
+5R. The reported ``joints`` stay as declared; ``reduced_joints`` and ``collapsed`` say what was
+classified. A corner whose two sides lie on one body but which is not between its neighbours is
+kept (and noted). Loops with a translational joint are not reduced and not classified as four-bars.
 
 **Angles α (input) and β (output)**, as in the YAML ``loops:`` block: ``[P, Q]`` is the
 counter-clockwise angle of the vector P→Q from +x; ``[P, Q, R]`` is the angle at Q from Q→P to Q→R,
@@ -462,6 +464,36 @@ def _dist(pts: Mapping[str, np.ndarray], p: str, q: str) -> np.ndarray:
     return np.hypot(v[:, 0], v[:, 1])
 
 
+def _reduce_between(series: Mapping[str, np.ndarray], joints: list[str]) -> list[str]:
+    """Drop loop joints lying on the segment between their two loop neighbours at every sample.
+
+    Like `analysis.classify.reduce_collinear` (distance from the line N₋N₊ ≤ 1e-3 × the perimeter at
+    the first sample), and also *between* the neighbours: the projection of P on N₋→N₊ stays within
+    the segment (to the same tolerance). A joint on the line but beyond a neighbour (C in D-C-O2 with
+    D between C and O2) is a real corner of the loop and is kept. Repeats until nothing drops or
+    three joints are left; returns the joints kept, in loop order.
+    """
+    js = list(joints)
+    first = {j: series[j][0] for j in js}
+    tol = _COLLINEAR_REL_TOL * sum(C.loop_lengths(first, js))
+    changed = True
+    while changed and len(js) > 3:
+        changed = False
+        for i, p in enumerate(js):
+            m, q = series[js[i - 1]], series[js[(i + 1) % len(js)]]
+            base, rel = q - m, series[p] - m
+            blen = np.hypot(base[:, 0], base[:, 1])
+            if np.any(blen <= tol):
+                continue
+            along = np.sum(base * rel, axis=1) / blen
+            off = np.abs(base[:, 0] * rel[:, 1] - base[:, 1] * rel[:, 0]) / blen
+            if np.all(off <= tol) and np.all(along >= -tol) and np.all(along <= blen + tol):
+                js = js[:i] + js[i + 1:]
+                changed = True
+                break
+    return js
+
+
 def _crossed(xy: list[np.ndarray]) -> bool:
     """Does the quadrilateral xy[0..3] self-intersect (opposite sides properly cross)?"""
 
@@ -556,17 +588,22 @@ def _analyse_loop(ld: _LoopDef, runs: list[tuple[_Level, dict[str, np.ndarray]]]
     kinds = list(ld.kinds)
     all_revolute = all(k == "R" for k in kinds)
 
+    if len(set(joints)) != len(joints) or len(joints) < 3:
+        return {"name": ld.name, "joints": list(ld.reported), "type": None, "label": None,
+                "grashof": None, "muller_code": None, "muller_note": None, "transmission": None,
+                "ranges": None, "transmission_angle_deg": None, "source": ld.source,
+                "sides": list(ld.sides), "reduced_joints": joints, "collapsed": [],
+                "input": ld.input, "output": ld.output, "by_level": {},
+                "notes": [*notes, "the loop visits a joint twice (or has fewer than 3): not classified"]}
     reduced = list(joints)
     collapsed: list[str] = []
-    if all_revolute and len(joints) > 3 and len(set(joints)) == len(joints):
+    if all_revolute and len(joints) > 3:
         stacked = {j: np.concatenate([pts[j] for _, pts in per_level]) for j in joints}
-        first = {j: stacked[j][0] for j in joints}
-        tol = _COLLINEAR_REL_TOL * sum(C.loop_lengths(first, joints))
-        reduced = C.reduce_collinear(stacked, joints, tol=tol)
+        reduced = _reduce_between(stacked, joints)
         collapsed = [j for j in joints if j not in reduced]
         if collapsed:
-            notes.append(f"collinear at every sample, collapsed into the straight side between their "
-                         f"neighbours: {', '.join(collapsed)}")
+            notes.append(f"on the segment between its loop neighbours at every sample, so collapsed into "
+                         f"that straight side: {', '.join(collapsed)}")
     for i, j in enumerate(joints):
         s0, s1 = sides_raw[i - 1], sides_raw[i]
         if len(reduced) > 3 and j in reduced and s0 is not None and s0 == s1:
