@@ -58,6 +58,19 @@ def median_wall(fn: Callable[[], object], repeat: int = 3) -> tuple[float, list[
     return statistics.median(samples), samples
 
 
+def median_wall_cpu(fn: Callable[[], object], repeat: int = 3) -> tuple[float, float, list[float]]:
+    """Median wall time, median process CPU time (s) and the wall samples of `repeat` calls. On a
+    shared machine the CPU time leaves out the time other processes held the core, so it is the
+    steadier figure for single-threaded work; the wall time is what a user waits."""
+    wall, cpu = [], []
+    for _ in range(repeat):
+        t0, c0 = time.perf_counter(), time.process_time()
+        fn()
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return statistics.median(wall), statistics.median(cpu), wall
+
+
 def fmt_time(seconds: float) -> str:
     if seconds != seconds:  # nan
         return "-"

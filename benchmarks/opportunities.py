@@ -302,7 +302,7 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="t_end 0.25 s, 3 rounds (about 30 s)")
     args = ap.parse_args(argv)
-    t_end, dt = (0.25, 1e-3) if args.quick else (0.4, 1e-3)
+    t_end, dt = (0.25, 1e-3) if args.quick else (0.3, 1e-3)
     repeat = 3 if args.quick else 5
     print("## Optimisation candidates (monkeypatched, not applied to the core)\n")
     print(machine_info())

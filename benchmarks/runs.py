@@ -27,7 +27,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import MECH, ROOT, machine_info, median_wall, table  # noqa: E402
+from _common import MECH, ROOT, machine_info, median_wall_cpu, table  # noqa: E402
 
 FILES = ("theo_jansen.yaml", "fourbar_crank_rocker.yaml", "slider_crank.yaml")
 ANALYSES = (("kinematic", None), ("inverse", None), ("dynamic", "euler"), ("dynamic", "rk4"))
@@ -48,19 +48,22 @@ def wall_times(t_end: float, dt: float, repeat: int) -> tuple[list[dict], str]:
     results = []
     for file in FILES:
         for analysis, integrator in ANALYSES:
+            execute(request(file, analysis, integrator, min(t_end, 0.05), dt))  # warm-up: imports, caches
             req = request(file, analysis, integrator, t_end, dt)
-            out = execute(req)  # warm-up (imports, caches) and the sample count
+            outs = []
+            med, cpu, samples = median_wall_cpu(lambda r=req, o=outs: o.append(execute(r)), repeat)
+            out = outs[-1]
             assert out.status == "ok", (file, analysis, out.status, out.message)
-            med, samples = median_wall(lambda r=req: execute(r), repeat)
             n = len(out.trajectory)
             results.append({"file": file, "analysis": analysis + (f" {integrator}" if integrator else ""),
-                            "median": med, "min": min(samples), "max": max(samples), "samples": n,
-                            "per_step": med / n})
+                            "median": med, "cpu": cpu, "min": min(samples), "max": max(samples), "samples": n,
+                            "per_step": med / n, "per_step_cpu": cpu / n})
             print(f"  measured {file} {analysis} {integrator or ''}", file=sys.stderr, flush=True)
     rows = [[r["file"].removesuffix(".yaml"), r["analysis"], r["samples"], f"{r['median']:.3f} s",
-             f"{r['min']:.3f}-{r['max']:.3f}", f"{r['per_step'] * 1e6:.0f}"] for r in results]
-    return results, table(["mechanism", "analysis", "samples", "wall (median)", "range (s)", "us / step"], rows,
-                          "llrrrr")
+             f"{r['min']:.3f}-{r['max']:.3f}", f"{r['per_step'] * 1e6:.0f}", f"{r['cpu']:.3f} s",
+             f"{r['per_step_cpu'] * 1e6:.0f}"] for r in results]
+    return results, table(["mechanism", "analysis", "samples", "wall (median)", "wall range (s)", "us / step (wall)",
+                           "CPU (median)", "us / step (CPU)"], rows, "llrrrrrr")
 
 
 # ---------------------------------------------------------------------------------- 2. profile
@@ -87,7 +90,7 @@ def profile_run(file: str, analysis: str, integrator: str | None, t_end: float, 
     from horseleg_cli.runs.execute import execute
 
     req = request(file, analysis, integrator, t_end, dt)
-    execute(req)
+    execute(request(file, analysis, integrator, min(t_end, 0.05), dt))  # warm-up
     prof = cProfile.Profile()
     prof.enable()
     execute(req)
@@ -204,7 +207,7 @@ def main(argv: list[str] | None = None) -> dict:
     repeat = args.repeat or 3
     print("## Runs\n")
     print(machine_info())
-    print(f"t_end = {t_end} s, dt = {dt} s; each wall time is the median of {repeat} runs after one warm-up\n",
+    print(f"t_end = {t_end} s, dt = {dt} s; each figure is the median of {repeat} runs after a short warm-up run\n",
           flush=True)
     res, t = wall_times(t_end, dt, repeat)
     print("### 1. execute(...) wall time\n")

@@ -40,15 +40,15 @@ points:  # reference pose: crank angle 0, L3 = avg
   O1: [0, 0]  # crank axle (ground)
   O2: [-0.12, -0.15]  # second ground pivot (paper: (-0.12, -0.15) m)
   A: [0.0248917865769, 0]  # crank pin
-  B: [-0.137752067606, 0.00313143753107]  # coupler end; L3 = |B - O2|
-  C: [-0.041278637865, -0.0604902206923]  # apex of the upper triangle B-C-O2; parallelogram-1 vertex
-  D: [0.100493602922, -0.173561384789]  # 5R-loop pin (link_AD, link_DC, link_DF)
-  E: [0.0689370163365, -0.178898062579]  # parallelogram-1 vertex opposite O2
-  F: [-0.00978434579851, -0.268407841887]  # hock: tibia end, shared vertex of both parallelograms
-  I: [-0.176868447529, -0.108155894751]  # parallelogram-2 vertex on the tibia
-  J: [0.0654865129544, -0.173423321339]  # fetlock: cannon end, hoof vertex
-  H: [-0.101597588776, -0.0131713742026]  # hoof vertex (parallelogram 2)
-  G: [-0.0408381758643, -0.247212592196]  # toe (end effector)
+  B: [-0.131457511614, -0.0449191068453]  # coupler end; L3 = |B - O2|
+  C: [-0.0220351362227, -0.0820887423676]  # apex of the upper triangle B-C-O2; parallelogram-1 vertex
+  D: [0.118826531835, -0.146191265642]  # 5R-loop pin (link_AD, link_DC, link_DF)
+  E: [0.115514698786, -0.151455092576]  # parallelogram-1 vertex opposite O2
+  F: [0.0175498350088, -0.219366350209]  # hock: tibia end, shared vertex of both parallelograms
+  I: [-0.189350974982, -0.116459116667]  # parallelogram-2 vertex on the tibia
+  J: [0.114849916007, -0.155152071162]  # fetlock: cannon end, hoof vertex
+  H: [-0.0920508939842, -0.0522448376204]  # hoof vertex (parallelogram 2)
+  G: [0.0429592055505, -0.263320023645]  # toe (end effector)
 
 ground: [O1, O2]
 
@@ -57,16 +57,16 @@ bodies:
   coupler: {type: bar, points: [A, B], length: 0.162673996707, density: 0.5}  # drive
   hip_link: {type: bar, points: [B, C], length: 0.115563134438, density: 1.5}  # thigh
   rocker: {type: bar, points: [O2, C], length: 0.11920173425, density: 1.5}  # thigh
-  link_AD: {type: bar, points: [A, D], length: 0.18931241091, density: 1.5}  # thigh
-  link_DC: {type: bar, points: [D, C], length: 0.181340719112, density: 1.5}  # thigh
-  tibia: {type: triangle, points: [O2, F, I], lengths: [0.161764975973, 0.231511951337, 0.070604174582], density: 0.45}  # shank; sides O2F, FI, IO2
-  link_DF: {type: bar, points: [D, F], length: 0.145454722845, density: 0.45}  # shank
+  link_AD: {type: bar, points: [A, D], length: 0.173768876721, density: 1.5}  # thigh
+  link_DC: {type: bar, points: [D, C], length: 0.154761568286, density: 1.5}  # thigh
+  tibia: {type: triangle, points: [O2, F, I], lengths: [0.154050795688, 0.231079734919, 0.0770360213522], density: 0.45}  # shank; sides O2F, FI, IO2
+  link_DF: {type: bar, points: [D, F], length: 0.124946237724, density: 0.45}  # shank
   cord_FE: {type: bar, points: [F, E], length: 0.11920173425, density: 0.05}  # tendon
-  cord_EC: {type: bar, points: [E, C], length: 0.161764975973, density: 0.05}  # tendon
-  cannon: {type: bar, points: [F, J], length: 0.12119307456, density: 0.2}  # cannon
-  cord_CJ: {type: bar, points: [C, J], length: 0.155411333728, density: 0.05}  # tendon
-  hoof: {type: triangle, points: [J, H, G], lengths: [0.231511951337, 0.241799499539, 0.129421002724], density: 0.3}  # hoof; sides JH, HG, GJ
-  cord_HI: {type: bar, points: [H, I], length: 0.12119307456, density: 0.05}  # tendon
+  cord_EC: {type: bar, points: [E, C], length: 0.154050795688, density: 0.05}  # tendon
+  cannon: {type: bar, points: [F, J], length: 0.116579498179, density: 0.2}  # cannon
+  cord_CJ: {type: bar, points: [C, J], length: 0.15516367983, density: 0.05}  # tendon
+  hoof: {type: triangle, points: [J, H, G], lengths: [0.231079734919, 0.250560294404, 0.129879098374], density: 0.3}  # hoof; sides JH, HG, GJ
+  cord_HI: {type: bar, points: [H, I], length: 0.116579498179, density: 0.05}  # tendon
 
 joints:  # a revolute joint's point is its name
   O1: {type: revolute, bodies: [ground, crank]}
@@ -91,10 +91,10 @@ drivers:
   L3:  # the paper's relative distance driver between B and the ground pivot O2
     type: distance
     points: [B, O2]
-    levels: {min: 0.0951582761734, avg: 0.154156975401, max: 0.165460990836}
+    levels: {min: 0.0951582761734, avg: 0.105703683373, max: 0.165460990836}
     level: avg
     # min and max are fitted to the 3-bar rocker ranges of Table 2 (beta_1 = [O2, B]: 94-124 deg at
-    # min, 96-114 deg at max). avg is NOT the midpoint: it is a fitted fraction 0.839 of the way
+    # min, 96-114 deg at max). avg is NOT the midpoint: it is a fitted fraction 0.150 of the way
     # from min to max, chosen by the fit for the avg-level duty factor and depth.
 
 end_effector: G
@@ -120,6 +120,6 @@ gait:
   ground_tolerance: "2%"  # stance: toe y <= min y + 2 % of the step height, the same rule for every run
 
 # Fit summary (tools/reconstruct_horse_leg.py; target in brackets):
-#   min: duty 0.064 [0.1782], depth below O2 0.109 m [0.073], step height 0.0459 m
-#   avg: duty 0.085 [0.227], depth below O2 0.097 m [0.1924], step height 0.0485 m
-#   max: duty 0.093 [0.3267], depth below O2 0.093 m [0.281], step height 0.0515 m
+#   min: duty 0.065 [0.1782], depth below O2 0.119 m [0.073], step height 0.0446 m
+#   avg: duty 0.067 [0.227], depth below O2 0.117 m [0.1924], step height 0.0458 m
+#   max: duty 0.089 [0.3267], depth below O2 0.098 m [0.281], step height 0.0478 m

@@ -28,16 +28,25 @@ What the script ASSUMES (the paper publishes no link lengths; docs/horse_leg_mod
 * Gait metrics over one crank period T = pi s; stance when y_toe <= min y_toe + 2 % of the step
   height (the project default, the same rule for every run); depth = y_O2 - min y_toe.
 
-What it MINIMISES (scipy.optimize.differential_evolution, fixed seed, then a Nelder-Mead polish):
-  sum of squared residuals, each divided by its issue-4 tolerance (5 deg for Table 2 ranges,
-  10 % for depths, 0.03 for duty factors), Table 2 weighted x4 and with a steep extra penalty outside
-  +-5 deg, + penalties for: a dyad that fails to assemble or comes within ~12 deg of a singular
-  (flat) configuration at any L3 in [min, max] (9 values) and any crank angle; the qualitative
-  findings at the avg level (toe speed rising into touchdown and falling after it, |acceleration|
-  peaking in the last quarter period before touchdown, crank torque positive in swing and negative
-  in stance); step height and depth not increasing with L3; another joint dipping below the toe
-  at stance. The duty factor in the objective is a smoothed one (sigmoid of the tolerance test);
-  reports use the exact interpolated one.
+What it MINIMISES, in stages (all deterministic: fixed seeds, no parallel workers):
+  1. least squares: crank, coupler A-B, L3 min/max, B-C, O2-C against the Table 2 rows they alone
+     fix (3-bar beta_1 = [O2,B], 5-bar beta_3 = [O2,C]);
+  2. differential evolution: link_AD, link_DC, |O2F|, link_DF against the parallelogram-1 row;
+  3. differential evolution: parallelogram 2, hoof, toe and the avg level against the full cost;
+  4. differential evolution over stages 2 + 3 together, started around their results; then a
+     Nelder-Mead polish on 360 crank angles.
+  The full cost is a sum of squared residuals, each divided by its issue-4 tolerance (5 deg for a
+  Table 2 range end, 10 % for a depth, 0.03 for a duty factor); Table 2 is weighted x4 with a steep
+  extra penalty beyond +-4.5 deg (priority: Table 2 first). Penalties: a dyad that fails to
+  assemble or comes within ~11.5 deg of a flat (singular) configuration at any L3 in [min, max]
+  and any crank angle; a parallelogram within ~11.5 deg of flat; the qualitative findings at the
+  avg level (toe speed rising into touchdown and falling after it, |acceleration| peaking in the
+  last quarter period before touchdown, crank torque positive in swing and negative in stance);
+  step height and depth not increasing with L3; another joint dipping below the toe's lowest
+  point. The weights are W below. The duty factor in the cost is a smoothed one (sigmoid of the
+  tolerance test); reports use the exact, linearly interpolated one. The branch signs of the dyads
+  D, F, J (BRANCHES) were chosen by running stages 2-3 for all 8 combinations; B and C are fixed by
+  Table 2. Run time: about 3 minutes on one core.
 """
 
 from __future__ import annotations
@@ -313,8 +322,8 @@ def energy_torque(pts, dth, density=DENSITY):
             mids.append(0.5 * (p + q_))
             Ls.append(Lk)
         m = sum(ms)
-        com = sum(mk[..., None] * mid for mk, mid in zip(ms, mids)) / m[..., None]
-        J = sum(mk * Lk**2 / 12 + mk * np.sum((mid - com) ** 2, -1) for mk, Lk, mid in zip(ms, Ls, mids))
+        com = sum(mk[..., None] * mid for mk, mid in zip(ms, mids, strict=True)) / m[..., None]
+        J = sum(mk * Lk**2 / 12 + mk * np.sum((mid - com) ** 2, -1) for mk, Lk, mid in zip(ms, Ls, mids, strict=True))
         phi = np.unwrap(ang(verts[1] - verts[0]), axis=-1)
         vc = d_theta(com, dth, axis=-2) * OMEGA
         wphi = d_theta(phi, dth, axis=-1) * OMEGA
@@ -344,7 +353,7 @@ def events(y, dth):
     return stance
 
 
-W = dict(t2=1.0, depth=1.0, duty=1.0, height=20.0, dip=100.0, qual=1.0, hang=0.0)  # objective weights
+W = dict(t2=1.0, depth=1.0, duty=1.0, height=1.0, dip=1.0, qual=1.0, hang=0.0)  # objective weights
 ALL_DYADS = ("B", "C", "D", "F", "J")
 ALL_LOOPS = ("parallelogram_1", "parallelogram_2", "foot")
 
@@ -540,7 +549,7 @@ def fit_stage1():
     lb = [BOUNDS[i][0] for i in ii]
     ub = [BOUNDS[i][1] for i in ii]
     sol = least_squares(resid, z0, bounds=(lb, ub), x_scale=0.01)
-    return dict(zip(STAGE1, sol.x)), resid(sol.x)
+    return dict(zip(STAGE1, sol.x, strict=True)), resid(sol.x)
 
 
 def make_objective(fixed, branches, defs, free, **kw):
@@ -586,7 +595,7 @@ def fit(log=print, quick=False):
     f2, full2 = make_objective(fx, BRANCHES, None, STAGE2, n_theta=120, n_dense=3, gait=False,
                                dyads=("B", "C", "D", "F"), loops=("parallelogram_1",))
     r2 = _de(f2, STAGE2, seed=1, maxiter=int(100 * k), popsize=25)
-    fx2 = dict(fx, **dict(zip(STAGE2, r2.x)))
+    fx2 = dict(fx, **dict(zip(STAGE2, r2.x, strict=True)))
     log(f"stage 2 (5R + tibia drive, DE): cost {r2.fun:.3f}  [{time.time() - t0:.0f} s]")
     # stage 3: parallelogram 2, hoof, toe and the avg level, full objective
     f3, full3 = make_objective(fx2, BRANCHES, None, STAGE3, n_theta=180, n_dense=3)
@@ -631,7 +640,7 @@ def report(x, defs, n_theta=N_REPORT, n_dense=41):
     dense = list(np.linspace(g["L3min"], g["L3max"], n_dense))
     L3 = np.array([lv + dense])
     pts, margins, h2s = solve(X, theta, L3, BRANCHES)
-    out = {"lengths": g, "levels": dict(zip(LEVELS, lv))}
+    out = {"lengths": g, "levels": dict(zip(LEVELS, lv, strict=True))}
     # assembly / full turn / singularity over the dense L3 set
     h2 = min(float(np.min(h2s[k])) for k in ALL_DYADS)
     mg = {k: float(np.degrees(np.arcsin(np.clip(np.min(margins[k]), 0, 1)))) for k in ALL_DYADS}
@@ -736,7 +745,8 @@ def print_report(rep, log=print):
     log(f"toe is the lowest joint at its lowest point: {rep['toe_is_lowest']['ok']}")
     for lev, q in rep["qualitative"].items():
         log(f"  {lev}: speed rises into touchdown {q['speed_rises_into_touchdown']}, drops after "
-            f"{q['speed_drops_after_touchdown']}; |a| peak {q['accel_peak_before_touchdown_T']:.3f} T before touchdown; "
+            f"{q['speed_drops_after_touchdown']}; |a| peak {q['accel_peak_before_touchdown_T']:.3f} T "
+            "before touchdown; "
             f"torque + in {100 * q['swing_fraction_torque_positive']:.0f} % of swing, - in "
             f"{100 * q['stance_fraction_torque_negative']:.0f} % of stance")
 
@@ -747,7 +757,6 @@ def _f(v):
 
 
 def write_yaml(x, defs, rep, path=YAML_PATH):
-    g = rep["lengths"]
     P = rep["_pts_ref"]
     P = {k: np.asarray(v, float) for k, v in P.items()}
     P["O1"], P["O2"] = O1, O2
@@ -813,11 +822,12 @@ def write_yaml(x, defs, rep, path=YAML_PATH):
             a_, b_, c_ = names
             ls = [side(a_, b_, None), side(b_, c_, None), side(c_, a_, None)]
             w(f"  {name}: {{type: triangle, points: [{', '.join(names)}], "
-              f"lengths: [{', '.join(_f(v) for v in ls)}], density: {rho}}}  # {seg}; sides {a_}{b_}, {b_}{c_}, {c_}{a_}")
+              f"lengths: [{', '.join(_f(v) for v in ls)}], density: {rho}}}"
+              f"  # {seg}; sides {a_}{b_}, {b_}{c_}, {c_}{a_}")
     w("")
     w("joints:  # a revolute joint's point is its name")
     joints = {}
-    for name, kind, names, seg in BODIES:
+    for name, _kind, names, _seg in BODIES:
         for n in names:
             joints.setdefault(n, []).append(name)
     order = ("O1", "O2", "A", "B", "C", "D", "E", "F", "I", "J", "H")
@@ -857,7 +867,8 @@ def write_yaml(x, defs, rep, path=YAML_PATH):
     pa, pb = defs["parallelogram_2"]
     w(f"  parallelogram_2: {{joints: [I, F, J, H], input: [{', '.join(pa)}], output: [{', '.join(pb)}]}}")
     pa, pb = defs["foot"]
-    w(f"  foot: {{joints: [J, H, G], input: [{', '.join(pa)}], output: [{', '.join(pb)}]}}  # rigid: alpha - beta constant")
+    w(f"  foot: {{joints: [J, H, G], input: [{', '.join(pa)}], output: [{', '.join(pb)}]}}"
+      "  # rigid: alpha - beta constant")
     w("")
     w("analysis:  # the paper's Table 1")
     w("  type: kinematic")
@@ -897,7 +908,10 @@ def read_yaml(path=YAML_PATH):
     a, b, c = B["tibia"]["lengths"]  # O2F, FI, IO2
     x[IDX["tib_ratio"]] = a / x[IDX["O2C"]]
     x[IDX["DF"]] = ln("link_DF")
-    cr = lambda o, p, q: float(np.cross(P[p] - P[o], P[q] - P[o]))  # noqa: E731
+    def cr(o, p, q):
+        u, v = P[p] - P[o], P[q] - P[o]
+        return float(u[0] * v[1] - u[1] * v[0])
+
     xi = (a * a + c * c - b * b) / (2 * a)
     yi = math.sqrt(max(c * c - xi * xi, 0.0)) * (1 if cr("O2", "F", "I") > 0 else -1)
     x[IDX["iu"]], x[IDX["iv"]] = (xi - a) / a, yi / a

@@ -17,7 +17,7 @@ from rich.table import Table
 
 from horseleg_cli import __version__
 from horseleg_cli.cli.console import ProgressBar, clean_json, emit_json, err, fmt, handle_errors
-from horseleg_cli.errors import HorselegError, SpecError
+from horseleg_cli.errors import HorselegError, SpecError, UsageError
 
 app = typer.Typer(
     name="horseleg",
@@ -493,6 +493,103 @@ def sweep(
             f"[yellow]{len(failed)} of {len(entries)} runs did not finish:[/] "
             + ", ".join(f"{e['name']} ({e['status']})" for e in failed)
         )
+
+
+# ----------------------------------------------------------------------------------- classify
+@app.command()
+@handle_errors
+def classify(
+    file: Annotated[Path | None, typer.Argument(help="mechanism YAML file")] = None,
+    fourbar: Annotated[
+        str | None, typer.Option("--fourbar", help="classify a bare four-bar: G,A,B,H (ground, input, output, coupler)")
+    ] = None,
+    l3: Annotated[str | None, typer.Option("--l3", help="levels of the L3 driver to simulate (default: all)")] = None,
+    driver: Annotated[
+        list[str] | None, typer.Option("--driver", help="NAME=LEVELS: levels of another distance driver")
+    ] = None,
+    dt: Annotated[float | None, typer.Option(help="time step of the simulated cycle, s")] = None,
+    linear_threshold: Annotated[
+        float, typer.Option("--linear-threshold", help="linear when max|beta - fit| <= this x beta range")
+    ] = 0.02,
+    as_json: JsonOpt = False,
+) -> None:
+    """Loops and their classes: Grashof, Muller-style code (our reconstruction), transmission."""
+    import math
+
+    from horseleg_cli.runs.classify import classify_bare_fourbar, classify_mechanism
+    from horseleg_cli.spec.load import read_text
+
+    if (file is None) == (fourbar is None):
+        raise UsageError("give a mechanism FILE or --fourbar G,A,B,H (not both)")
+    if not (math.isfinite(linear_threshold) and linear_threshold > 0):
+        raise UsageError(f"--linear-threshold must be positive (got {linear_threshold})")
+    if fourbar is not None:
+        try:
+            lengths = [float(x) for x in fourbar.split(",")]
+        except ValueError:
+            lengths = []
+        if len(lengths) != 4:
+            raise SpecError("--fourbar", [("", f"'{fourbar}' is not four lengths G,A,B,H (e.g. 0.4,0.1,0.3,0.35)")])
+        result = classify_bare_fourbar(*lengths, linear_threshold=linear_threshold)
+        title = f"four-bar G,A,B,H = {fourbar}"
+    else:
+        if dt is not None and not (math.isfinite(dt) and dt > 0):
+            raise UsageError(f"--dt must be a positive finite number (got {dt})")
+        levels: dict[str, list[str]] = {}
+        for d in driver or []:
+            name, values = parse_driver_setting(d)
+            levels[name] = [v.strip() for v in values.split(",")]
+        if l3 is not None:
+            levels["L3"] = [v.strip() for v in l3.split(",")]
+        result = classify_mechanism(read_text(file), str(file), levels=levels or None, dt=dt,
+                                    linear_threshold=linear_threshold)
+        title = str(file)
+    if as_json:
+        emit_json(clean_json(result))
+        return
+    print_loop_table(result, title)
+
+
+def _range_text(r) -> str:
+    if not r:
+        return "-"
+    lo, hi = r
+    if round(lo, 1) >= 360.0:  # lo is in [0, 360); do not print 359.99 as 360.0
+        lo, hi = max(lo - 360.0, 0.0), hi - 360.0
+    return f"{lo:.1f}-{hi:.1f}"
+
+
+def print_loop_table(result: dict, title: str) -> None:
+    """One row per loop and level, as in the paper's Table 2 (transposed to fit a terminal)."""
+    from rich import box
+
+    table = Table(title=title, title_justify="left", box=box.SIMPLE_HEAD, pad_edge=False)
+    for head, justify in (("loop", "left"), ("level", "left"), ("alpha deg", "right"), ("beta deg", "right"),
+                          ("transm.", "left"), ("k", "right"), ("type", "left"), ("label", "left")):
+        table.add_column(head, justify=justify, no_wrap=True)
+    for lp in result["loops"]:
+        tr = lp.get("transmission") or {}
+        ranges = [(lv, r) for lv, r in (lp.get("ranges") or {}).items() if r] or [("-", {})]
+        for i, (lv, r) in enumerate(ranges):
+            first = i == 0
+            table.add_row(
+                escape(lp["name"]) if first else "", escape(lv), _range_text(r.get("alpha_deg")),
+                _range_text(r.get("beta_deg")),
+                ("linear" if tr.get("linear") else "non-lin.") if first and tr else "",
+                fmt(tr.get("k"), 3) if first else "", escape(str(lp.get("type") or "-")) if first else "",
+                escape(str(lp.get("label") or "-")) if first else "",
+            )
+    err.print(table)
+    for lp in result["loops"]:
+        g = (lp.get("grashof") or {}).get("class")
+        extra = f", Grashof {g}, Muller-style code {lp.get('muller_code')}" if g else ""
+        mu = lp.get("transmission_angle_deg")
+        mu_text = f", transmission angle {_range_text(mu)} deg" if mu else ""
+        sign = (lp.get("transmission") or {}).get("sign")
+        err.print(f"  {escape(lp['name'])}: {escape('-'.join(lp['joints']))}"
+                  f"{', sign ' + sign if sign else ''}{escape(extra)}{mu_text}")
+    for note in result.get("notes") or []:
+        err.print(f"  {escape(str(note))}")
 
 
 def main() -> None:

@@ -19,7 +19,10 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, Ti
 
 from horseleg_cli.errors import ExitCode, HorselegError
 
-err = Console(stderr=True, highlight=False, soft_wrap=False)
+# Piped or captured stderr (CI logs, files) gets 120 columns rather than rich's default 80, so the
+# tables stay whole; a terminal uses its own width.
+err = Console(stderr=True, highlight=False, soft_wrap=False,
+              width=None if sys.stderr.isatty() or os.environ.get("COLUMNS") else 120)
 MAX_DETAIL_LINES = 18  # one screen
 
 

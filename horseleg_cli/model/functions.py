@@ -43,6 +43,19 @@ class DriverFunctions:
             fdd[:, index] = spline(tt, 2)
         return f, fd, fdd
 
+    def cycle_period(self, index: int) -> float | None:
+        """The period of driver `index`'s cycle: 2 pi / |rate| for a turning crank, 2 pi / omega for a
+        harmonic motion, the table's period for a periodic table; None for a constant."""
+        for i, spline, period in self.tables:
+            if i == index:
+                return period
+        a, b, c, w, p = self.abcwp[index]
+        if b != 0:
+            return 2 * np.pi / abs(b)
+        if c != 0 and w != 0:
+            return 2 * np.pi / abs(w)
+        return None
+
     def with_constant(self, index: int, value: float) -> DriverFunctions:
         """The same functions with driver `index` held at `value` (a sweep level)."""
         abcwp = self.abcwp.copy()

@@ -97,11 +97,11 @@ class RunOutcome:
 
 
 def period_of(model: Model, functions) -> float | None:
-    """T = 2 pi / |rate| of the first rotational driver, read from its function at t = 0."""
+    """The crank period T of the first rotational driver (2 pi / |rate|, or the period of a harmonic
+    or periodic-table motion); None without one."""
     for d in model.drivers:
         if d.kind == "rotational":
-            rate = abs(float(functions.evaluate(0.0)[1][0, d.column]))
-            return 2 * math.pi / rate if rate > 0 else None
+            return functions.cycle_period(d.column)
     return None
 
 

@@ -1,0 +1,139 @@
+"""The shipped horse-leg mechanism: structure, names, mobility and loops, read from the YAML itself.
+
+Fast (< 1 s) and independent of the core solver; the kinematic agreement with the fitting script is
+checked against the script's own dyad solver.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+YAML = ROOT / "mechanisms" / "horse_leg.yaml"
+PAPER_JOINTS = ("O1", "O2", "A", "B", "C", "D", "E", "F", "G", "H", "I", "J")
+
+
+@pytest.fixture(scope="module")
+def doc():
+    return yaml.safe_load(YAML.read_text())
+
+
+@pytest.fixture(scope="module")
+def tool():
+    spec = importlib.util.spec_from_file_location("reconstruct_horse_leg", ROOT / "tools" / "reconstruct_horse_leg.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_header_and_schema_version(doc):
+    assert YAML.read_text().splitlines()[0] == "# yaml-language-server: $schema=../horseleg.schema.json"
+    assert doc["schema_version"] == 1
+    assert doc["units"] == {"length": "m", "angle": "deg", "mass": "kg"}
+
+
+def test_validates_against_the_schema(doc):
+    from horseleg_cli.spec.schema import MechanismSpec
+
+    MechanismSpec.model_validate(doc)
+
+
+def test_fourteen_moving_bodies_and_named_joints(doc):
+    assert len(doc["bodies"]) == 14
+    assert "ground" not in doc["bodies"]
+    for name in PAPER_JOINTS:
+        assert name in doc["points"], name
+    for name in PAPER_JOINTS:
+        if name != "G":  # the toe is a point on the hoof, not a pin
+            assert name in doc["joints"], name
+    assert sorted(doc["ground"]) == ["O1", "O2"]
+    assert doc["points"]["O1"] == [0.0, 0.0]
+    assert doc["points"]["O2"] == [-0.12, -0.15]
+    assert doc["end_effector"] == "G"
+    assert doc["reference_point"] == "O2"
+
+
+def test_mobility_two_before_the_drivers(doc):
+    pins = 0
+    for joint in doc["joints"].values():
+        assert joint["type"] == "revolute"
+        assert len(joint["bodies"]) >= 2
+        pins += len(joint["bodies"]) - 1
+    assert pins == 20
+    assert 3 * len(doc["bodies"]) - 2 * pins == 2
+    assert len(doc["drivers"]) == 2
+
+
+def test_drivers(doc):
+    crank = doc["drivers"]["crank"]
+    assert crank["type"] == "rotational" and crank["axle"] == "O1" and crank["pin"] == "A"
+    assert crank["function"]["type"] == "linear"
+    assert crank["function"]["value"] == 0.0
+    assert math.isclose(crank["function"]["rate"], math.degrees(2.0), rel_tol=1e-12)
+    ax, ay = doc["points"]["A"]
+    assert ax > 0 and abs(ay) < 1e-12  # crank pin on +x of O1 at t = 0
+    l3 = doc["drivers"]["L3"]
+    assert l3["type"] == "distance" and sorted(l3["points"]) == ["B", "O2"]
+    lv = l3["levels"]
+    assert set(lv) == {"min", "avg", "max"} and lv["min"] < lv["avg"] < lv["max"]
+    assert l3["level"] == "avg"
+    b, o2 = np.array(doc["points"]["B"]), np.array(doc["points"]["O2"])
+    assert math.isclose(float(np.linalg.norm(b - o2)), lv["avg"], rel_tol=0, abs_tol=1e-9)
+
+
+def test_reference_pose_is_consistent_with_the_lengths(doc):
+    P = {k: np.array(v, float) for k, v in doc["points"].items()}
+    for name, body in doc["bodies"].items():
+        pts = body["points"]
+        if body["type"] == "bar":
+            d = float(np.linalg.norm(P[pts[1]] - P[pts[0]]))
+            assert math.isclose(d, body["length"], abs_tol=1e-9), name
+        elif body["type"] == "triangle":
+            sides = [np.linalg.norm(P[pts[(k + 1) % 3]] - P[pts[k]]) for k in range(3)]
+            assert np.allclose(sides, body["lengths"], atol=1e-9), name
+
+
+def test_loops_declared(doc):
+    loops = doc["loops"]
+    assert set(loops) == {"three_bar", "parallelogram_1", "five_bar", "parallelogram_2", "foot"}
+    assert loops["three_bar"]["joints"] == ["O1", "A", "B", "O2"]
+    assert loops["five_bar"]["joints"] == ["O1", "A", "D", "C", "O2"]
+    assert loops["parallelogram_1"]["joints"][:4] == ["O2", "F", "E", "C"]
+    assert loops["parallelogram_2"]["joints"] == ["I", "F", "J", "H"]
+    assert loops["foot"]["joints"] == ["J", "H", "G"]
+    for loop in loops.values():
+        assert loop.get("input") and loop.get("output")
+        for name in loop["input"] + loop["output"] + loop["joints"]:
+            assert name in doc["points"]
+
+
+def test_parallelograms_exact_with_long_sides_as_in_the_paper(doc):
+    P = {k: np.array(v, float) for k, v in doc["points"].items()}
+    d = lambda a, b: float(np.linalg.norm(P[a] - P[b]))  # noqa: E731
+    for a, b, c, e in (("O2", "F", "E", "C"), ("I", "F", "J", "H")):
+        assert math.isclose(d(a, b), d(c, e), abs_tol=1e-9)  # long sides a = c
+        assert math.isclose(d(b, c), d(e, a), abs_tol=1e-9)  # short sides b = d
+        assert d(a, b) > d(b, c)  # 'lsls'
+
+
+def test_assembles_and_turns_at_every_l3(doc, tool):
+    """Dense L3 set x full crank turn: every dyad closes, away from singular configurations."""
+    x, br, defs, par, _ = tool.read_yaml(YAML)
+    assert max(abs(v) for v in par.values()) < 1e-12
+    g = tool.derived(x[:, None])
+    theta = np.linspace(0, 2 * np.pi, 720, endpoint=False)
+    L3 = np.linspace(float(g["L3min"][0]), float(g["L3max"][0]), 21)[None, :]
+    pts, margins, h2 = tool.solve(x[:, None], theta, L3, br)
+    for k in h2:
+        assert np.all(h2[k] > 0), k
+        assert np.degrees(np.arcsin(np.min(margins[k]))) > 10.0, k
+    # the solver reproduces the reference pose of the file (crank 0, L3 avg)
+    pts0, _, _ = tool.solve(x[:, None], np.array([0.0]), np.array([[doc["drivers"]["L3"]["levels"]["avg"]]]), br)
+    for n in "ABCDEFGHIJ":
+        assert np.allclose(pts0[n][0, 0, 0], doc["points"][n], atol=1e-9), n
