@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint bench clean venv schema
+.PHONY: demo test lint bench clean venv schema report
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -17,8 +17,9 @@ venv: $(STAMP)
 
 demo: $(STAMP)
 	@mkdir -p demo-output
-	$(BIN)/horseleg simulate mechanisms/theo_jansen.yaml --analysis inverse -o demo-output/theo_jansen.h5 --force
-	$(BIN)/horseleg summary demo-output/theo_jansen.h5
+	$(BIN)/horseleg sweep mechanisms/horse_leg.yaml --l3 min,avg,max --analysis inverse --jobs 2 \
+		-o demo-output/horse_leg_sweep.h5 --force
+	$(BIN)/horseleg summary demo-output/horse_leg_sweep.h5
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
@@ -34,3 +35,6 @@ clean:
 
 schema: $(STAMP)
 	$(BIN)/horseleg schema > horseleg.schema.json
+
+report: $(STAMP)
+	$(BIN)/python tools/make_reproduction_report.py

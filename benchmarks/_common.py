@@ -48,6 +48,43 @@ def per_call(fn: Callable[[], object], repeat: int = 7, min_time: float = 0.02, 
     return statistics.median(rounds)
 
 
+CLOCKS = {"wall": time.perf_counter, "cpu": time.process_time}
+
+
+def interleaved(fns: dict[str, Callable[[], object]], repeat: int = 9, min_time: float = 0.01,
+                clock: str = "wall") -> dict[str, float]:
+    """Median time per call of each function, the functions measured round-robin: every round runs
+    each one for about `min_time` (loop counts calibrated once, after a warm-up call), in an order
+    rotated from round to round, so a burst of load from another process hits all of them alike
+    and the ratios stay honest. clock="cpu" times the process CPU (right for single-threaded work
+    on a shared machine: the time other processes hold the core is left out)."""
+    now = CLOCKS[clock]
+    loops = {}
+    for key, fn in fns.items():
+        fn()
+        n = 1
+        while True:
+            t0 = time.perf_counter()
+            for _ in range(n):
+                fn()
+            dt = time.perf_counter() - t0
+            if dt >= min_time or n >= 1_000_000:
+                break
+            n = max(n * 2, int(n * min_time / max(dt, 1e-9) * 1.2))
+        loops[key] = n
+    samples: dict[str, list[float]] = {k: [] for k in fns}
+    keys = list(fns)
+    for rnd in range(repeat):
+        order = keys[rnd % len(keys):] + keys[: rnd % len(keys)]
+        for key in order:
+            fn, n = fns[key], loops[key]
+            t0 = now()
+            for _ in range(n):
+                fn()
+            samples[key].append((now() - t0) / n)
+    return {k: statistics.median(v) for k, v in samples.items()}
+
+
 def median_wall(fn: Callable[[], object], repeat: int = 3) -> tuple[float, list[float]]:
     """Median and all samples of the wall time of `repeat` calls of a long-running `fn` (s)."""
     samples = []

@@ -1,12 +1,14 @@
 """Linear solvers on the real KKT sparsity pattern: dense LAPACK vs SuperLU vs batched dense.
 
-Run:  .venv/bin/python benchmarks/linear_solvers.py [--quick]
+Run:  .venv/bin/python benchmarks/linear_solvers.py [--quick] [--threads 1|default] [--no-thread-probe]
 
-What is timed (each figure: the median over several rounds of the time per call; see
-`_common.per_call`). Every method starts from what a time step has: the vector of the KKT's
-structural non-zero values and a right-hand side, so the dense methods include scattering the
-values into their preallocated buffer (as `EquationsOfMotion` does) and the sparse ones include
-building the CSC matrix.
+What is timed (each figure: the median over several rounds of the time per call, the methods of
+one table row measured round-robin; see `_common.interleaved`). With --threads 1 (how run_all.py
+runs it) the timer is the process CPU time, which leaves out the time other processes hold the
+core; part 4 uses the wall clock, because there the stalls are the point. Every method starts
+from what a time step has: the vector of the KKT's structural non-zero values and a right-hand
+side, so the dense methods include scattering the values into their preallocated buffer (as
+`EquationsOfMotion` does) and the sparse ones include building the CSC matrix.
 
 Part 1, one system per call, at the sizes of one leg and of synthetic machines of N legs (N copies
 of the Jansen leg, or of the four-bar, all joined to the one ground, each with its own driver):
@@ -23,6 +25,8 @@ Part 2, many systems at once (time samples of a run, sweep members): B stacked s
 one batched numpy.linalg.solve vs one block-diagonal SuperLU factorisation of the same B systems
 (per-system time).
 Part 3, the square constraint Jacobian Phi_q that the kinematic loop factorises every step.
+Part 4, BLAS threads: the dense solve and EOM call in child processes with OPENBLAS_NUM_THREADS=1
+and with OpenBLAS's default (one thread per core).
 """
 
 from __future__ import annotations
@@ -30,7 +34,9 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import statistics
 import sys
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -55,7 +61,7 @@ import numpy as np  # noqa: E402
 import scipy.linalg as sla  # noqa: E402
 import scipy.sparse as sp  # noqa: E402
 import scipy.sparse.linalg as spla  # noqa: E402
-from _common import compile_text, fmt_time, machine_info, multi_leg_text, per_call, table  # noqa: E402
+from _common import compile_text, fmt_time, interleaved, machine_info, multi_leg_text, table  # noqa: E402
 
 from horseleg_cli.core import constraints as C  # noqa: E402
 from horseleg_cli.core import dynamics as D  # noqa: E402
@@ -63,6 +69,7 @@ from horseleg_cli.core import kinematics as K  # noqa: E402
 from horseleg_cli.core import linsolve  # noqa: E402
 from horseleg_cli.core.linsolve import DenseLU, SparseLU  # noqa: E402
 
+CLOCK = "wall"  # set by main(): "cpu" when BLAS runs on one thread (see _common.interleaved)
 JANSEN = ("theo_jansen.yaml", 200.0)  # base file, spacing between copies (file units)
 FOURBAR = ("fourbar_crank_rocker.yaml", 1.0)
 
@@ -164,9 +171,7 @@ def part1(cases: list[KKTCase], repeat: int, min_time: float) -> tuple[list[dict
             assert err < 1e-8, (c.label, key, err)
         rep = max(3, repeat - 4) if c.size > 600 else repeat
         row = {"case": c.label, "size": c.size, "nnz": c.nnz}
-        for key, f in methods.items():
-            row[key] = per_call(f, repeat=rep, min_time=min_time)
-        row["g_dense"], row["g_sparse"], row["g_star"] = eom_times(c, rep, min_time)
+        row.update(interleaved({**methods, **eom_methods(c)}, repeat=rep, min_time=min_time, clock=CLOCK))
         results.append(row)
         print(f"  measured {c.label:28s} KKT {c.size:5d}", file=sys.stderr, flush=True)
     hdr = ["system", "KKT size", "nnz", "a np.solve", "b lu_factor", "c DenseLU", "d SparseLU", "e splu",
@@ -186,20 +191,19 @@ def _dense(c: KKTCase) -> np.ndarray:
     return A
 
 
-def eom_times(c: KKTCase, repeat: int, min_time: float) -> tuple[float, float, float]:
+def eom_methods(c: KKTCase) -> dict:
     """EquationsOfMotion.accelerations, dense, sparse, and sparse with the d* factorisation swapped
     in (an experiment), at the assembled pose with projected rates."""
     model = c.model
     gravity = np.array([0.0, -9.81])
     qd = D.project_velocities(model, c.q, np.zeros(model.n_coords), model.functions, 0.0)
-    out = []
-    for solver in ("dense", "sparse", "sparse*"):
-        eom = D.EquationsOfMotion(model, model.functions, gravity,
-                                  D.DynamicSettings(linear_solver=solver.rstrip("*")))
-        if solver == "sparse*":
+    out = {}
+    for key, solver in (("g_dense", "dense"), ("g_sparse", "sparse"), ("g_star", "sparse")):
+        eom = D.EquationsOfMotion(model, model.functions, gravity, D.DynamicSettings(linear_solver=solver))
+        if key == "g_star":
             eom.sparse = PrecomputedSparseLU(eom.sparse.rows, eom.sparse.cols, eom.sparse.shape)
-        out.append(per_call(lambda e=eom: e.accelerations(0.1, c.q, qd), repeat=repeat, min_time=min_time))
-    return out[0], out[1], out[2]
+        out[key] = (lambda e=eom: e.accelerations(0.1, c.q, qd))
+    return out
 
 
 def crossover(results: list[dict], dense_key, sparse_key) -> tuple[float | None, str]:
@@ -293,10 +297,9 @@ def part2(quick: bool, repeat: int, min_time: float) -> tuple[list[dict], str]:
                 assert err < 1e-7, (label, B, key, err)
             rep = 3 if B * size * size > 4e6 else repeat
             row = {"system": label, "size": size, "B": B, "loop": float("nan")}
-            for key, f in methods.items():
-                if key == "loop" and B > 256:
-                    continue
-                row[key] = per_call(f, repeat=rep, min_time=min_time) / B
+            if B > 256:
+                del methods["loop"]
+            row.update({k: t / B for k, t in interleaved(methods, repeat=rep, min_time=min_time, clock=CLOCK).items()})
             results.append(row)
             print(f"  measured {label:28s} B = {B}", file=sys.stderr, flush=True)
     hdr = ["system", "size", "B", "batched np.solve", "block-diag splu", "block-diag SparseLU (reused order)",
@@ -344,55 +347,89 @@ def part3(cases: list[KKTCase], repeat: int, min_time: float) -> str:
         n = c.model.n_coords
         dense, dense_rcond, sparse = jacobian_methods(c)
         rep = 3 if n > 300 else repeat
-        td, tdr, ts = (per_call(f, repeat=rep, min_time=min_time) for f in (dense, dense_rcond, sparse))
+        t = interleaved({"d": dense, "dr": dense_rcond, "s": sparse}, repeat=rep, min_time=min_time, clock=CLOCK)
+        td, tdr, ts = t["d"], t["dr"], t["s"]
         rows.append([c.label, n, fmt_time(td), fmt_time(tdr), fmt_time(ts), f"{td / ts:.2f}"])
     return table(["system", "n (Phi_q)", "DenseLU factor+solve", "+ rcond + det_sign", "SparseLU factor+solve",
                   "dense / sparse"], rows)
 
 
 # ----------------------------------------------------------------------- part 4: BLAS threads
-PROBE_LEGS = (1, 2, 4, 8, 16, 24)
+PROBE_LEGS = (1, 2, 3, 4, 8, 16, 24)
+
+
+def _call_stats(fn, budget: float, min_calls: int = 10) -> tuple[float, float, float]:
+    """Each call timed on its own (wall clock) for about `budget` s and at least `min_calls` calls:
+    (mean, median, max). The mean is what a run of many steps pays; a stalled call shows in the max."""
+    fn()
+    out = []
+    t_end = time.perf_counter() + budget
+    while len(out) < min_calls or time.perf_counter() < t_end:
+        t0 = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t0)
+    return statistics.fmean(out), statistics.median(out), max(out)
 
 
 def probe(quick: bool) -> None:
-    """(Run in a child process with the BLAS threads set.) Dense KKT solve and the whole dense EOM
-    call, per Jansen-leg count; prints one JSON line."""
+    """(Run in a child process with the BLAS threads set.) Per Jansen-leg count: the dense KKT solve
+    by numpy (numpy's bundled OpenBLAS) and by scipy lu_factor/lu_solve (scipy's own OpenBLAS), and
+    the whole dense EOM call; prints one JSON line."""
     import json
 
-    repeat, min_time = (3, 0.01) if quick else (5, 0.01)
+    budget = 0.1 if quick else 0.25
     out = {}
     for N in PROBE_LEGS[:4] if quick else PROBE_LEGS:
         c = KKTCase(str(N), compile_text(multi_leg_text(JANSEN[0], N, JANSEN[1])))
-        buf = np.zeros((c.size, c.size))
-
-        def solve(c=c, buf=buf):
-            buf[c.rows, c.cols] = c.vals
-            return np.linalg.solve(buf, c.rhs)
-
-        g_dense, _, _ = (eom_times(c, repeat, min_time) if N <= 8 else (float("nan"),) * 3)
-        out[N] = (c.size, per_call(solve, repeat=repeat, min_time=min_time), g_dense)
+        m = single_methods(c)
+        row = {"size": c.size, "np": _call_stats(m["a"], budget), "sp": _call_stats(m["b"], budget)}
+        if N <= 8:
+            row["eom"] = _call_stats(eom_methods(c)["g_dense"], budget)
+        out[N] = row
     print(json.dumps(out))
 
 
 def part4(quick: bool) -> str:
+    """The probe with 1 BLAS thread and with OpenBLAS's default (one per core), each on the machine
+    as it is and with one competing CPU-bound process started here (a stand-in for the other work a
+    shared machine runs; it is stopped right after)."""
     import json
     import subprocess
 
     res = {}
-    for threads in ("1", "default"):
-        env = dict(os.environ)
-        for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-            env.pop(var, None)
-        cmd = [sys.executable, __file__, "--probe", "--threads", threads] + (["--quick"] if quick else [])
-        proc = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
-        res[threads] = json.loads(proc.stdout.strip().splitlines()[-1])
+    for busy in (False, True):
+        hog = None
+        if busy:
+            hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+        try:
+            for threads in ("1", "default"):
+                env = dict(os.environ)
+                for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+                    env.pop(var, None)
+                cmd = [sys.executable, __file__, "--probe", "--threads", threads] + (["--quick"] if quick else [])
+                proc = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
+                res[(threads, busy)] = json.loads(proc.stdout.strip().splitlines()[-1])
+        finally:
+            if hog is not None:
+                hog.kill()
+                hog.wait()
+    confs = [("1", False), ("default", False), ("1", True), ("default", True)]
     rows = []
-    for N, (size, t1, g1) in res["1"].items():
-        _, td, gd = res["default"][N]
-        rows.append([f"{N} Jansen leg(s)", size, fmt_time(t1), fmt_time(td), f"{td / t1:.1f}",
-                     fmt_time(g1), fmt_time(gd)])
-    return table(["system", "KKT size", "np.solve, 1 thread", f"np.solve, default ({os.cpu_count()})",
-                  "default / 1", "EOM dense, 1 thread", "EOM dense, default"], rows)
+    for N in res[("1", False)]:
+        r = {conf: res[conf][N] for conf in confs}
+        cells = [f"{N} Jansen leg(s)", r[confs[0]]["size"]]
+        for key in ("np", "sp"):
+            cells += [fmt_time(r[conf][key][0]) for conf in confs]
+        cells.append(fmt_time(r[("default", True)]["np"][2]))
+        cells += [fmt_time(r[conf]["eom"][0]) if "eom" in r[conf] else "-" for conf in confs[2:]]
+        rows.append(cells)
+    n = os.cpu_count()
+    hdr = ["system", "KKT size",
+           "np.solve: 1 thr", f"{n} thr", "1 thr + hog", f"{n} thr + hog",
+           "lu_factor+solve: 1 thr", f"{n} thr", "1 thr + hog", f"{n} thr + hog",
+           f"np.solve worst call, {n} thr + hog", "EOM dense: 1 thr + hog", f"{n} thr + hog"]
+    return ("mean wall time per call (each call timed on its own); 'hog' = one competing CPU-bound "
+            "process started by the benchmark\n\n" + table(hdr, rows))
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -400,18 +437,24 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--quick", action="store_true", help="fewer sizes and rounds (about 20 s)")
     ap.add_argument("--threads", default="default",
                     help="BLAS threads (sets OPENBLAS_NUM_THREADS before numpy loads); 'default' leaves it alone")
+    ap.add_argument("--clock", choices=("auto", "wall", "cpu"), default="auto",
+                    help="timer for parts 1-3; auto = process CPU time when --threads 1, else wall clock")
     ap.add_argument("--probe", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--no-thread-probe", action="store_true", help="skip part 4 (BLAS threads 1 vs default)")
     args = ap.parse_args(argv)
     if args.probe:
         probe(args.quick)
         return {}
+    global CLOCK
+    CLOCK = args.clock if args.clock != "auto" else ("cpu" if args.threads == "1" else "wall")
     repeat, min_time = (3, 0.01) if args.quick else (9, 0.01)
     print("## Linear solvers\n")
     print(machine_info())
     threads = os.environ.get("OPENBLAS_NUM_THREADS", "unset (OpenBLAS uses every core)")
     print(f"BLAS threads: OPENBLAS_NUM_THREADS={threads}")
-    print(f"rounds per figure: {repeat} (median), each round >= {min_time * 1e3:.0f} ms of calls; "
+    print(f"clock: {'process CPU time' if CLOCK == 'cpu' else 'wall clock'} (part 4: wall clock); "
+          f"methods of one row measured round-robin; "
+          f"rounds per figure: {repeat} (median), each round >= {min_time * 1e3:.0f} ms of calls; "
           f"current SPARSE_THRESHOLD = {linsolve.SPARSE_THRESHOLD}\n", flush=True)
     cases = build_cases(args.quick)
     res1, t1 = part1(cases, repeat, min_time)

@@ -40,15 +40,15 @@ points:  # reference pose: crank angle 0, L3 = avg
   O1: [0, 0]  # crank axle (ground)
   O2: [-0.12, -0.15]  # second ground pivot (paper: (-0.12, -0.15) m)
   A: [0.0248917865769, 0]  # crank pin
-  B: [-0.131457511614, -0.0449191068453]  # coupler end; L3 = |B - O2|
-  C: [-0.0220351362227, -0.0820887423676]  # apex of the upper triangle B-C-O2; parallelogram-1 vertex
-  D: [0.118826531835, -0.146191265642]  # 5R-loop pin (link_AD, link_DC, link_DF)
-  E: [0.115514698786, -0.151455092576]  # parallelogram-1 vertex opposite O2
-  F: [0.0175498350088, -0.219366350209]  # hock: tibia end, shared vertex of both parallelograms
-  I: [-0.189350974982, -0.116459116667]  # parallelogram-2 vertex on the tibia
-  J: [0.114849916007, -0.155152071162]  # fetlock: cannon end, hoof vertex
-  H: [-0.0920508939842, -0.0522448376204]  # hoof vertex (parallelogram 2)
-  G: [0.0429592055505, -0.263320023645]  # toe (end effector)
+  B: [-0.131457511614, -0.0449191068451]  # coupler end; L3 = |B - O2|
+  C: [-0.0220351362228, -0.0820887423669]  # apex of the upper triangle B-C-O2; parallelogram-1 vertex
+  D: [0.124280555283, -0.145122936567]  # 5R-loop pin (link_AD, link_DC, link_DF)
+  E: [0.117633006102, -0.149857125273]  # parallelogram-1 vertex opposite O2
+  F: [0.0196681423252, -0.217768382906]  # tibia end, shared vertex of both parallelograms
+  I: [-0.186334106905, -0.108902511064]  # parallelogram-2 vertex on the tibia
+  J: [0.118776036917, -0.155095778383]  # cannon end, hoof vertex
+  H: [-0.0872262123135, -0.0462299065405]  # hoof vertex (parallelogram 2)
+  G: [0.0468883290871, -0.262180321258]  # toe (end effector)
 
 ground: [O1, O2]
 
@@ -57,16 +57,16 @@ bodies:
   coupler: {type: bar, points: [A, B], length: 0.162673996707, density: 0.5}  # drive
   hip_link: {type: bar, points: [B, C], length: 0.115563134438, density: 1.5}  # thigh
   rocker: {type: bar, points: [O2, C], length: 0.11920173425, density: 1.5}  # thigh
-  link_AD: {type: bar, points: [A, D], length: 0.173768876721, density: 1.5}  # thigh
-  link_DC: {type: bar, points: [D, C], length: 0.154761568286, density: 1.5}  # thigh
-  tibia: {type: triangle, points: [O2, F, I], lengths: [0.154050795688, 0.231079734919, 0.0770360213522], density: 0.45}  # shank; sides O2F, FI, IO2
-  link_DF: {type: bar, points: [D, F], length: 0.124946237724, density: 0.45}  # shank
+  link_AD: {type: bar, points: [A, D], length: 0.175894269556, density: 1.5}  # thigh
+  link_DC: {type: bar, points: [D, C], length: 0.159316010555, density: 1.5}  # thigh
+  tibia: {type: triangle, points: [O2, F, I], lengths: [0.155240921481, 0.232999366394, 0.0780334372932], density: 0.45}  # shank; sides O2F, FI, IO2
+  link_DF: {type: bar, points: [D, F], length: 0.127362152222, density: 0.45}  # shank
   cord_FE: {type: bar, points: [F, E], length: 0.11920173425, density: 0.05}  # tendon
-  cord_EC: {type: bar, points: [E, C], length: 0.154050795688, density: 0.05}  # tendon
-  cannon: {type: bar, points: [F, J], length: 0.116579498179, density: 0.2}  # cannon
-  cord_CJ: {type: bar, points: [C, J], length: 0.15516367983, density: 0.05}  # tendon
-  hoof: {type: triangle, points: [J, H, G], lengths: [0.231079734919, 0.250560294404, 0.129879098374], density: 0.3}  # hoof; sides JH, HG, GJ
-  cord_HI: {type: bar, points: [H, I], length: 0.116579498179, density: 0.05}  # tendon
+  cord_EC: {type: bar, points: [E, C], length: 0.155240921481, density: 0.05}  # tendon
+  cannon: {type: bar, points: [F, J], length: 0.117261375261, density: 0.2}  # cannon
+  cord_CJ: {type: bar, points: [C, J], length: 0.158612148932, density: 0.05}  # tendon
+  hoof: {type: triangle, points: [J, H, G], lengths: [0.232999366394, 0.254207182888, 0.128976516699], density: 0.3}  # hoof; sides JH, HG, GJ
+  cord_HI: {type: bar, points: [H, I], length: 0.117261375261, density: 0.05}  # tendon
 
 joints:  # a revolute joint's point is its name
   O1: {type: revolute, bodies: [ground, crank]}
@@ -120,6 +120,9 @@ gait:
   ground_tolerance: "2%"  # stance: toe y <= min y + 2 % of the step height, the same rule for every run
 
 # Fit summary (tools/reconstruct_horse_leg.py; target in brackets):
-#   min: duty 0.065 [0.1782], depth below O2 0.119 m [0.073], step height 0.0446 m
-#   avg: duty 0.067 [0.227], depth below O2 0.117 m [0.1924], step height 0.0458 m
-#   max: duty 0.089 [0.3267], depth below O2 0.098 m [0.281], step height 0.0478 m
+#   min: duty 0.065 [0.1782], depth below O2 0.118 m [0.073], step height 0.0422 m
+#   avg: duty 0.067 [0.227], depth below O2 0.116 m [0.1924], step height 0.0436 m
+#   max: duty 0.088 [0.3267], depth below O2 0.097 m [0.281], step height 0.0471 m
+# Depth increases with L3: False; step height increases with L3: True.
+# Toe is the lowest joint: False (joint F reaches 0.056 m below the toe's lowest point).
+# These misses are explained in docs/horse_leg_model.md.

@@ -102,12 +102,12 @@ def qualitative(path: Path, run: str, metrics: dict) -> list[tuple[str, bool, st
         rel = (metrics["t_accel_max"] - td + T / 2) % T - T / 2
         acc_ok.append(-T / 4 <= rel < 0)
     out.append(("toe speed rises before touchdown", all(r > 0 for r in rise),
-                f"mean d|v|/dt over the last 0.1 T before touchdown: {', '.join(f'{r:.3g}' for r in rise)} m/s^2"))
+                f"mean d(speed)/dt over the last 0.1 T before touchdown: {', '.join(f'{r:.3g}' for r in rise)} m/s^2"))
     out.append(("toe speed drops after touchdown", all(d < 0 for d in drop),
-                f"|v|(td + 0.05 T) - |v|(td): {', '.join(f'{d:.3g}' for d in drop)} m/s"))
+                f"speed(td + 0.05 T) - speed(td): {', '.join(f'{d:.3g}' for d in drop)} m/s"))
     rel = (metrics["t_accel_max"] - tds[0] + T / 2) % T - T / 2
     out.append(("acceleration peaks just before grounding", all(acc_ok),
-                f"max |a| = {metrics['foot_acceleration_max']:.3g} m/s^2 at {rel:+.3f} s from touchdown"))
+                f"max acceleration {metrics['foot_acceleration_max']:.3g} m/s^2 at {rel:+.3f} s from touchdown"))
     sw, st = effort[~stance], effort[stance]
     out.append(("crank torque positive in swing, negative in stance",
                 bool(len(sw) and len(st) and sw.mean() > 0 and st.mean() < 0),
@@ -190,7 +190,7 @@ def main() -> None:
         "",
         "Other figures per level:",
         "",
-        "| L3 | step height (m) | stride (m) | toe speed min / max (m/s) | max accel (m/s²) | crank |effort| max (N m) | mean positive power (W) |",
+        "| L3 | step height (m) | stride (m) | toe speed min / max (m/s) | max accel (m/s²) | crank peak effort (N m) | mean positive power (W) |",
         "|---|---|---|---|---|---|---|",
     ]
     for lv in ("min", "avg", "max"):

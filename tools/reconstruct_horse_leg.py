@@ -324,9 +324,10 @@ def energy_torque(pts, dth, density=DENSITY):
         m = sum(ms)
         com = sum(mk[..., None] * mid for mk, mid in zip(ms, mids, strict=True)) / m[..., None]
         J = sum(mk * Lk**2 / 12 + mk * np.sum((mid - com) ** 2, -1) for mk, Lk, mid in zip(ms, Ls, mids, strict=True))
-        phi = np.unwrap(ang(verts[1] - verts[0]), axis=-1)
+        phi = ang(verts[1] - verts[0])
         vc = d_theta(com, dth, axis=-2) * OMEGA
-        wphi = d_theta(phi, dth, axis=-1) * OMEGA
+        dphi = np.angle(np.exp(1j * (np.roll(phi, -1, axis=-1) - np.roll(phi, 1, axis=-1))))  # wrapped
+        wphi = dphi / (2 * dth) * OMEGA
         T = T + 0.5 * m * np.sum(vc**2, -1) + 0.5 * J * wphi**2
         V = V + m * GRAVITY * com[..., 1]
     return d_theta(T + V, dth, axis=-1)
@@ -709,10 +710,11 @@ def report(x, defs, n_theta=N_REPORT, n_dense=41):
     try:
         from horseleg_cli.analysis.gait import GroundRule, gait_metrics
 
-        t = theta / OMEGA
+        t = np.append(theta, 2 * np.pi) / OMEGA  # close the period: the window is [t_end - T, t_end)
         chk = {}
         for i, lev in enumerate(LEVELS):
-            m = gait_metrics(t, pts["G"][0, i], period=PERIOD, rule=GroundRule(percent=TOL_PCT), reference_y=O2[1])
+            G = np.vstack([pts["G"][0, i], pts["G"][0, i, :1]])
+            m = gait_metrics(t, G, period=PERIOD, rule=GroundRule(percent=TOL_PCT), reference_y=O2[1])
             chk[lev] = {"duty_factor": m.duty_factor, "depth_below_pivot": m.depth_below_pivot,
                         "step_height": m.step_height}
         out["gait_module_check"] = chk
@@ -804,8 +806,8 @@ def write_yaml(x, defs, rep, path=YAML_PATH):
         "O1": "crank axle (ground)", "O2": "second ground pivot (paper: (-0.12, -0.15) m)", "A": "crank pin",
         "B": "coupler end; L3 = |B - O2|", "C": "apex of the upper triangle B-C-O2; parallelogram-1 vertex",
         "D": "5R-loop pin (link_AD, link_DC, link_DF)", "E": "parallelogram-1 vertex opposite O2",
-        "F": "hock: tibia end, shared vertex of both parallelograms", "I": "parallelogram-2 vertex on the tibia",
-        "J": "fetlock: cannon end, hoof vertex", "H": "hoof vertex (parallelogram 2)", "G": "toe (end effector)",
+        "F": "tibia end, shared vertex of both parallelograms", "I": "parallelogram-2 vertex on the tibia",
+        "J": "cannon end, hoof vertex", "H": "hoof vertex (parallelogram 2)", "G": "toe (end effector)",
     }
     for n in ("O1", "O2", "A", "B", "C", "D", "E", "F", "I", "J", "H", "G"):
         w(f"  {n}: [{_f(P[n][0])}, {_f(P[n][1])}]  # {comments[n]}")
@@ -884,6 +886,14 @@ def write_yaml(x, defs, rep, path=YAML_PATH):
     for i, lev in enumerate(LEVELS):
         w(f"#   {lev}: duty {gm[lev]['duty_factor']:.3f} [{DUTY[i]}], depth below O2 {gm[lev]['depth']:.3f} m "
           f"[{DEPTH[i]}], step height {gm[lev]['step_height']:.4f} m")
+    mono = rep["monotone"]
+    low = rep["toe_is_lowest"]
+    worst = min(low["clearance_of_other_joints_m"].items(), key=lambda kv: kv[1])
+    w(f"# Depth increases with L3: {mono['depth_levels']}; step height increases with L3: "
+      f"{mono['step_height_levels']}.")
+    w(f"# Toe is the lowest joint: {low['ok']}" + ("" if low["ok"] else
+      f" (joint {worst[0]} reaches {-worst[1]:.3f} m below the toe's lowest point)") + ".")
+    w("# These misses are explained in docs/horse_leg_model.md.")
     Path(path).write_text("\n".join(lines) + "\n")
 
 
@@ -937,10 +947,12 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--check", action="store_true", help="only score mechanisms/horse_leg.yaml as shipped")
     ap.add_argument("--yaml", default=str(YAML_PATH), help="the YAML to write or check")
+    ap.add_argument("--rewrite", action="store_true",
+                    help="rewrite the YAML from its own parameters (no refit; e.g. after a comment change)")
     ap.add_argument("--json", help="also write the full report as JSON to this file")
     args = ap.parse_args(argv)
     t0 = time.time()
-    if args.check:
+    if args.check or args.rewrite:
         x, br, defs, par, _ = read_yaml(args.yaml)
         if br != BRANCHES:
             print(f"note: branches in the file {br} differ from the fit's {BRANCHES}; scoring the file's")
