@@ -94,7 +94,7 @@ class KKTCase:
 
 
 def build_cases(quick: bool) -> list[KKTCase]:
-    jn = (1, 2, 4, 8, 16, 24) if quick else (1, 2, 4, 6, 8, 12, 16, 24, 32, 48)
+    jn = (1, 2, 4, 8, 16, 24) if quick else (1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48)
     fn = (1, 4, 16) if quick else (1, 4, 16, 32, 64, 112)
     cases = []
     for N in jn:
@@ -106,25 +106,9 @@ def build_cases(quick: bool) -> list[KKTCase]:
     return sorted(cases, key=lambda c: (c.size, c.label))
 
 
-class PrecomputedSparseLU:
-    """Experiment (d*): the reused-ordering SuperLU of linsolve.SparseLU, but with the CSC structure
-    of the column-permuted matrix computed once, so factor() only gathers the values."""
-
-    def __init__(self, rows, cols, shape):
-        base = SparseLU(rows, cols, shape)
-        self.perm_c = base.perm_c
-        inv = np.argsort(self.perm_c)  # new column of every old column
-        newcol = inv[cols]
-        order = np.lexsort((rows, newcol))  # CSC order: by column, then row
-        self.order = order
-        self.indices = rows[order].astype(np.int32)
-        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(newcol, minlength=shape[1]))]).astype(np.int32)
-        self.shape = shape
-        self.rows, self.cols = rows, cols
-
-    def factor(self, values):
-        A = sp.csc_matrix((values[self.order], self.indices, self.indptr), shape=self.shape)
-        return linsolve._SparseFactor(spla.splu(A, permc_spec="NATURAL"), self.perm_c)
+class PrecomputedSparseLU(SparseLU):
+    """Experiment (d*), now the core's own SparseLU (the CSC structure of the column-permuted
+    matrix computed once); kept so the tables keep their column."""
 
     def factor_solve(self, values, b):
         return self.factor(values).solve(b)
@@ -169,9 +153,14 @@ def part1(cases: list[KKTCase], repeat: int, min_time: float) -> tuple[list[dict
         for key, f in methods.items():
             err = np.max(np.abs(f() - x_ref)) / max(1.0, np.max(np.abs(x_ref)))
             assert err < 1e-8, (c.label, key, err)
+        eoms = eom_methods(c)
+        acc = {k: np.concatenate(f()) for k, f in eoms.items()}  # (qdd, lambda) the same on every path
+        for k, v in acc.items():
+            err = np.max(np.abs(v - acc["g_dense"])) / max(1.0, np.max(np.abs(acc["g_dense"])))
+            assert err < 1e-8, (c.label, k, err)
         rep = max(3, repeat - 4) if c.size > 600 else repeat
         row = {"case": c.label, "size": c.size, "nnz": c.nnz}
-        row.update(interleaved({**methods, **eom_methods(c)}, repeat=rep, min_time=min_time, clock=CLOCK))
+        row.update(interleaved({**methods, **eoms}, repeat=rep, min_time=min_time, clock=CLOCK))
         results.append(row)
         print(f"  measured {c.label:28s} KKT {c.size:5d}", file=sys.stderr, flush=True)
     hdr = ["system", "KKT size", "nnz", "a np.solve", "b lu_factor", "c DenseLU", "d SparseLU", "e splu",
@@ -355,10 +344,10 @@ def part3(cases: list[KKTCase], repeat: int, min_time: float) -> str:
 
 
 # ----------------------------------------------------------------------- part 4: BLAS threads
-PROBE_LEGS = (1, 2, 3, 4, 8, 16, 24)
+PROBE_LEGS = (1, 2, 3, 4, 8, 24)
 
 
-def _call_stats(fn, budget: float, min_calls: int = 10) -> tuple[float, float, float]:
+def _call_stats(fn, budget: float, min_calls: int = 5) -> tuple[float, float, float]:
     """Each call timed on its own (wall clock) for about `budget` s and at least `min_calls` calls:
     (mean, median, max). The mean is what a run of many steps pays; a stalled call shows in the max."""
     fn()
@@ -377,7 +366,7 @@ def probe(quick: bool) -> None:
     the whole dense EOM call; prints one JSON line."""
     import json
 
-    budget = 0.1 if quick else 0.25
+    budget = 0.05 if quick else 0.1
     out = {}
     for N in PROBE_LEGS[:4] if quick else PROBE_LEGS:
         c = KKTCase(str(N), compile_text(multi_leg_text(JANSEN[0], N, JANSEN[1])))
@@ -463,10 +452,12 @@ def main(argv: list[str] | None = None) -> dict:
     x_solve, why_solve = crossover(res1, lambda r: min(r["a"], r["b"], r["c"]), lambda r: r["d"])
     x_eom, why_eom = crossover(res1, lambda r: r["g_dense"], lambda r: r["g_sparse"])
     x_star, why_star = crossover(res1, lambda r: min(r["a"], r["b"], r["c"]), lambda r: r["d*"])
+    x_gstar, why_gstar = crossover(res1, lambda r: r["g_dense"], lambda r: r["g_star"])
     print()
     print(f"crossover, bare solve (best of a/b/c vs d): {_fmt_x(x_solve)} ({why_solve})")
     print(f"crossover, whole EOM call (g dense vs g sparse): {_fmt_x(x_eom)} ({why_eom})")
     print(f"crossover, best dense vs d* (precomputed CSC, experiment): {_fmt_x(x_star)} ({why_star})")
+    print(f"crossover, whole EOM call, dense vs sparse with d* (experiment): {_fmt_x(x_gstar)} ({why_gstar})")
     rec = _recommend(x_eom, x_solve)
     print(f"recommended SPARSE_THRESHOLD (KKT unknowns): {rec}  (current {linsolve.SPARSE_THRESHOLD})\n", flush=True)
     res2, t2 = part2(args.quick, repeat, min_time)

@@ -1,9 +1,12 @@
 """Linear solvers for the constraint Jacobian and the KKT matrix.
 
-Measured (benchmarks/linear_solvers.py, medians): for one leg (20-90 unknowns) a dense LAPACK LU
-beats SuperLU by a wide margin, because the factorisation is tiny and scipy's sparse wrappers cost
-more than the arithmetic; SuperLU wins only for systems of several hundred unknowns. `choose`
-picks by size; `--linear-solver dense|sparse` overrides it.
+Measured (benchmarks/README.md, 2026-12-13, medians, 1 BLAS thread): for one leg a dense LAPACK LU
+beats SuperLU by a wide margin (KKT of 42 unknowns: 22 us dense against ~210 us sparse; 84: 63 us
+against ~240 us), because the factorisation is tiny and scipy's sparse wrappers cost more than the
+arithmetic. The whole equations-of-motion call breaks even near 200 unknowns (about 130 with the
+structure precomputed as below); at 1008 unknowns sparse is 17x faster, at 2016 57x. For many small
+systems at once (time samples), batched dense solves beat one block-diagonal SuperLU by 1.4-10x at
+one-leg size. `choose` picks by size; `--linear-solver dense|sparse` overrides it.
 
 The sparse path orders the columns once (COLAMD, on the fixed pattern) and then factorises with that
 ordering fixed ("NATURAL" on the pre-permuted matrix), so the pattern's ordering is reused.
@@ -16,7 +19,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-SPARSE_THRESHOLD = 400  # unknowns; below it dense LU is faster (see module docstring)
+SPARSE_THRESHOLD = 140  # unknowns; below it dense LU is faster (measured break-even ~136)
 
 
 def choose(n_unknowns: int, requested: str = "auto") -> str:
@@ -52,17 +55,23 @@ class DenseLU:
 
 
 class SparseLU:
-    """SuperLU with a column ordering computed once for the fixed pattern and reused."""
+    """SuperLU with a column ordering computed once for the fixed pattern and reused, and the CSC
+    structure of the column-permuted matrix computed once, so a factorisation only gathers values
+    (building a scipy matrix from COO each time costs more than the ordering it saves)."""
 
     def __init__(self, rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int]):
-        self.rows, self.cols, self.shape = rows, cols, shape
+        rows, cols = np.asarray(rows), np.asarray(cols)
         probe = sp.csc_matrix((np.random.default_rng(0).uniform(1, 2, len(rows)), (rows, cols)), shape=shape)
         self.perm_c = spla.splu(probe, permc_spec="COLAMD").perm_c
-        self.inv_perm = np.argsort(self.perm_c)
+        newcol = np.argsort(self.perm_c)[cols]  # the permuted column of every entry
+        self.order = np.lexsort((rows, newcol))  # CSC order: by column, then row
+        self.indices = rows[self.order].astype(np.int32)
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(newcol, minlength=shape[1]))]).astype(np.int32)
+        self.shape = shape
 
     def factor(self, values: np.ndarray) -> _SparseFactor:
-        A = sp.csc_matrix((values, (self.rows, self.cols)), shape=self.shape)
-        return _SparseFactor(spla.splu(A[:, self.perm_c], permc_spec="NATURAL"), self.perm_c)
+        A = sp.csc_matrix((values[self.order], self.indices, self.indptr), shape=self.shape)
+        return _SparseFactor(spla.splu(A, permc_spec="NATURAL"), self.perm_c)
 
 
 class _SparseFactor:

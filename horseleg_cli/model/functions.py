@@ -7,9 +7,12 @@ serves them; tables are C2 cubic splines (scipy), evaluated per table driver.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.interpolate import CubicSpline
+
+if TYPE_CHECKING:
+    from scipy.interpolate import CubicSpline
 
 
 @dataclass(frozen=True)
@@ -46,7 +49,7 @@ class DriverFunctions:
     def cycle_period(self, index: int) -> float | None:
         """The period of driver `index`'s cycle: 2 pi / |rate| for a turning crank, 2 pi / omega for a
         harmonic motion, the table's period for a periodic table; None for a constant."""
-        for i, spline, period in self.tables:
+        for i, _spline, period in self.tables:
             if i == index:
                 return period
         a, b, c, w, p = self.abcwp[index]
@@ -70,6 +73,7 @@ class DriverFunctions:
 
 
 def make_spline(points: list[tuple[float, float]], scale: float, periodic: bool) -> tuple[CubicSpline, float | None]:
+    from scipy.interpolate import CubicSpline  # only table drivers need scipy.interpolate
     t = np.array([p[0] for p in points], dtype=float)
     v = np.array([p[1] for p in points], dtype=float) * scale
     if np.any(np.diff(t) <= 0):
