@@ -386,7 +386,7 @@ class _Compiler:
         self.raise_if_failed()
         return mass, inertia, q
 
-    def local_vector(self, body: str, point: str, path: tuple) -> np.ndarray:
+    def local_vector(self, body: str, point: str) -> np.ndarray:
         """The body-frame vector of `point` on `body`; points not carried are placed at their
         reference coordinates (allowed only where the spec says so, e.g. slider axis points)."""
         if (body, point) in self.local:
@@ -409,12 +409,7 @@ class _Compiler:
         for bname in self.body_names:
             if (bname, point) in self.local:
                 return bname
-        if point in self.spec.ground:
-            return GROUND
         return ""
-
-    def carriers_of(self, point: str) -> list[str]:
-        return [b for b in (*self.body_names, GROUND) if (b, point) in self.local]
 
 
 def compile_model(loaded: LoadedSpec) -> Model:
@@ -437,7 +432,7 @@ def compile_model(loaded: LoadedSpec) -> Model:
             point_local.append(c.ref[p])
             continue
         point_body.append(bi_of[carrier])
-        point_local.append(c.local_vector(carrier, p, ("points", p)))
+        point_local.append(c.local_vector(carrier, p))
     c.raise_if_failed()
 
     # joints
@@ -458,8 +453,8 @@ def compile_model(loaded: LoadedSpec) -> Model:
             for other in joint.bodies[1:]:
                 pin["bi"].append(bi_of[first])
                 pin["bj"].append(bi_of[other])
-                pin["si"].append(c.local_vector(first, at, ()))
-                pin["sj"].append(c.local_vector(other, at, ()))
+                pin["si"].append(c.local_vector(first, at))
+                pin["sj"].append(c.local_vector(other, at))
                 pin["joint"].append(ji)
                 pin["friction"].append(joint.friction * s.torque / s.angle)
         else:
@@ -468,8 +463,8 @@ def compile_model(loaded: LoadedSpec) -> Model:
             axis /= np.hypot(*axis)
             sl["bi"].append(bi_of[guide])
             sl["bj"].append(bi_of[slider])
-            sl["si"].append(c.local_vector(guide, at, ()))
-            sl["sj"].append(c.local_vector(slider, at, ()))
+            sl["si"].append(c.local_vector(guide, at))
+            sl["sj"].append(c.local_vector(slider, at))
             sl["ni"].append([-axis[1], axis[0]])
             sl["phi0"].append(0.0)
             sl["joint"].append(ji)
@@ -524,7 +519,7 @@ def compile_model(loaded: LoadedSpec) -> Model:
                 else:
                     c.fail(path, f"driver '{dname}': cannot tell which body the angle is relative to; set relative_to:")
                     continue
-            v = c.local_vector(body, drv.pin, ()) - c.local_vector(body, drv.axle, ())
+            v = c.local_vector(body, drv.pin) - c.local_vector(body, drv.axle)
             if np.hypot(*v) == 0:
                 c.fail(path, f"driver '{dname}': axle and pin coincide")
                 continue
@@ -545,8 +540,8 @@ def compile_model(loaded: LoadedSpec) -> Model:
                 continue
             dd["bi"].append(bi_of[bodies[0]])
             dd["bj"].append(bi_of[bodies[1]])
-            dd["si"].append(c.local_vector(bodies[0], drv.points[0], ()))
-            dd["sj"].append(c.local_vector(bodies[1], drv.points[1], ()))
+            dd["si"].append(c.local_vector(bodies[0], drv.points[0]))
+            dd["sj"].append(c.local_vector(bodies[1], drv.points[1]))
             dd["driver"].append(di)
             unit = "m"
         drivers.append(DriverInfo(dname, drv.type, di, -1, levels, getattr(drv, "level", None), unit))
@@ -562,8 +557,8 @@ def compile_model(loaded: LoadedSpec) -> Model:
             bodies = f.bodies or (c.carrier(f.points[0]), c.carrier(f.points[1]))
             sp["bi"].append(bi_of[bodies[0]])
             sp["bj"].append(bi_of[bodies[1]])
-            sp["si"].append(c.local_vector(bodies[0], f.points[0], ()))
-            sp["sj"].append(c.local_vector(bodies[1], f.points[1], ()))
+            sp["si"].append(c.local_vector(bodies[0], f.points[0]))
+            sp["sj"].append(c.local_vector(bodies[1], f.points[1]))
             sp["stiffness"].append(f.stiffness * s.mass)  # force/length = mass/s^2
             sp["damping"].append(f.damping * s.mass)
             sp["free_length"].append(f.free_length * s.length)
@@ -578,7 +573,7 @@ def compile_model(loaded: LoadedSpec) -> Model:
             to_names.append(fname)
         else:
             bf["body"].append(bi_of[f.body])
-            bf["local"].append(c.local_vector(f.body, f.point, ()) if f.point else np.zeros(2))
+            bf["local"].append(c.local_vector(f.body, f.point) if f.point else np.zeros(2))
             bf["force"].append(np.array(f.force, float) * s.force)
             bf["torque"].append(f.torque * s.torque)
             bf["names"].append(fname)

@@ -65,12 +65,6 @@ class DriverFunctions:
         abcwp[index] = (value, 0.0, 0.0, 0.0, 0.0)
         return DriverFunctions(abcwp, tuple(t for t in self.tables if t[0] != index))
 
-    def with_offset(self, index: int, shift: float) -> DriverFunctions:
-        """Driver `index` shifted by a constant: used to continue from the assembly pose."""
-        abcwp = self.abcwp.copy()
-        abcwp[index, 0] += shift
-        return DriverFunctions(abcwp, self.tables)
-
 
 def make_spline(points: list[tuple[float, float]], scale: float, periodic: bool) -> tuple[CubicSpline, float | None]:
     from scipy.interpolate import CubicSpline  # only table drivers need scipy.interpolate
