@@ -109,8 +109,8 @@ loops:  # Table 2 of the paper; [P, Q] = ccw angle of P->Q from +x, [P, Q, R] = 
   parallelogram_2: {joints: [I, F, J, H], input: [J, F, I], output: [I, H, J]}
   foot: {joints: [J, H, G], input: [J, H], output: [G, J]}  # rigid: alpha - beta constant
 
-analysis:  # the paper's Table 1
-  type: kinematic
+analysis:  # the paper's Table 1; `--analysis dynamic` runs the paper's Baumgarte-Euler method
+  type: inverse  # exact kinematics plus the crank torque and joint reactions (the paper's Eq. 12-13)
   t_end: 4.0
   dt: 0.001
   integrator: euler

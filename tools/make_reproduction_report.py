@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import datetime as dt
 import json
-import math
 import subprocess
 import sys
 import tempfile
@@ -46,16 +45,24 @@ PAPER_MIN_SPEED = 1.08  # m/s "regards to the maximum length"
 DUTY_TOL, DEPTH_TOL, ANGLE_TOL = 0.03, 0.10, 5.0
 TABLE2 = {  # loop -> {"alpha"/"beta": {level: (lo, hi)}}, degrees (paper's Table 2)
     "three_bar": {"alpha": {"min": (0, 360), "max": (0, 360)}, "beta": {"min": (94, 124), "max": (96, 114)}},
-    "parallelogram_1": {"alpha": {"min": (51.6, 141), "max": (35.9, 86.7)},
-                        "beta": {"min": (50.8, 139), "max": (35.0, 86.0)}},
+    "parallelogram_1": {
+        "alpha": {"min": (51.6, 141), "max": (35.9, 86.7)},
+        "beta": {"min": (50.8, 139), "max": (35.0, 86.0)},
+    },
     "five_bar": {"alpha": {"min": (0, 360), "max": (0, 360)}, "beta": {"min": (29.5, 60.3), "max": (51.5, 69.9)}},
-    "parallelogram_2": {"alpha": {"min": (51.1, 145), "max": (34.5, 87.6)},
-                        "beta": {"min": (49.7, 140), "max": (33.1, 85.7)}},
+    "parallelogram_2": {
+        "alpha": {"min": (51.1, 145), "max": (34.5, 87.6)},
+        "beta": {"min": (49.7, 140), "max": (33.1, 85.7)},
+    },
     "foot": {"alpha": {"min": (107.4, 169.7)}, "beta": {"min": (7.0, 69.33)}},
 }
-TABLE2_TYPES = {"three_bar": ("crank-rocker", "engineering", False), "parallelogram_1": ("2Plsls", "biological", True),
-                "five_bar": ("5R", "engineering", False), "parallelogram_2": ("2Plsls", "biological", True),
-                "foot": ("foot", "biological", True)}
+TABLE2_TYPES = {
+    "three_bar": ("crank-rocker", "engineering", False),
+    "parallelogram_1": ("2Plsls", "biological", True),
+    "five_bar": ("5R", "engineering", False),
+    "parallelogram_2": ("2Plsls", "biological", True),
+    "foot": ("foot", "biological", True),
+}
 
 
 def horseleg(*args: str) -> str:
@@ -101,18 +108,37 @@ def qualitative(path: Path, run: str, metrics: dict) -> list[tuple[str, bool, st
         drop.append(at(v, td + 0.05 * T) - at(v, td))
         rel = (metrics["t_accel_max"] - td + T / 2) % T - T / 2
         acc_ok.append(-T / 4 <= rel < 0)
-    out.append(("toe speed rises before touchdown", all(r > 0 for r in rise),
-                f"mean d(speed)/dt over the last 0.1 T before touchdown: {', '.join(f'{r:.3g}' for r in rise)} m/s^2"))
-    out.append(("toe speed drops after touchdown", all(d < 0 for d in drop),
-                f"speed(td + 0.05 T) - speed(td): {', '.join(f'{d:.3g}' for d in drop)} m/s"))
+    out.append(
+        (
+            "toe speed rises before touchdown",
+            all(r > 0 for r in rise),
+            f"mean d(speed)/dt over the last 0.1 T before touchdown: {', '.join(f'{r:.3g}' for r in rise)} m/s^2",
+        )
+    )
+    out.append(
+        (
+            "toe speed drops after touchdown",
+            all(d < 0 for d in drop),
+            f"speed(td + 0.05 T) - speed(td): {', '.join(f'{d:.3g}' for d in drop)} m/s",
+        )
+    )
     rel = (metrics["t_accel_max"] - tds[0] + T / 2) % T - T / 2
-    out.append(("acceleration peaks just before grounding", all(acc_ok),
-                f"max acceleration {metrics['foot_acceleration_max']:.3g} m/s^2 at {rel:+.3f} s from touchdown"))
+    out.append(
+        (
+            "acceleration peaks just before grounding",
+            all(acc_ok),
+            f"max acceleration {metrics['foot_acceleration_max']:.3g} m/s^2 at {rel:+.3f} s from touchdown",
+        )
+    )
     sw, st = effort[~stance], effort[stance]
-    out.append(("crank torque positive in swing, negative in stance",
-                bool(len(sw) and len(st) and sw.mean() > 0 and st.mean() < 0),
-                f"mean effort in swing {sw.mean():+.4g} N m ({np.mean(sw > 0):.0%} of swing samples > 0), "
-                f"in stance {st.mean():+.4g} N m ({np.mean(st < 0):.0%} of stance samples < 0)"))
+    out.append(
+        (
+            "crank torque positive in swing, negative in stance",
+            bool(len(sw) and len(st) and sw.mean() > 0 and st.mean() < 0),
+            f"mean effort in swing {sw.mean():+.4g} N m ({np.mean(sw > 0):.0%} of swing samples > 0), "
+            f"in stance {st.mean():+.4g} N m ({np.mean(st < 0):.0%} of stance samples < 0)",
+        )
+    )
     return out
 
 
@@ -165,14 +191,18 @@ def main() -> None:
     for lv in ("min", "avg", "max"):
         m = runs[lv]["metrics"]
         d = m["duty_factor"] - PAPER_DUTY[lv]
-        lines.append(f"| duty factor | {lv} | {PAPER_DUTY[lv]:.4f} | {m['duty_factor']:.4f} | {d:+.4f} | ±{DUTY_TOL} | "
-                     f"{yes(abs(d) <= DUTY_TOL)} |")
+        lines.append(
+            f"| duty factor | {lv} | {PAPER_DUTY[lv]:.4f} | {m['duty_factor']:.4f} | {d:+.4f} | ±{DUTY_TOL} | "
+            f"{yes(abs(d) <= DUTY_TOL)} |"
+        )
     for lv in ("min", "avg", "max"):
         m = runs[lv]["metrics"]
         d = m["depth_below_pivot"] - PAPER_DEPTH[lv]
         rel = d / PAPER_DEPTH[lv]
-        lines.append(f"| depth below O2 (m) | {lv} | {PAPER_DEPTH[lv]:.4f} | {m['depth_below_pivot']:.4f} | "
-                     f"{d:+.4f} ({rel:+.1%}) | ±10 % | {yes(abs(rel) <= DEPTH_TOL)} |")
+        lines.append(
+            f"| depth below O2 (m) | {lv} | {PAPER_DEPTH[lv]:.4f} | {m['depth_below_pivot']:.4f} | "
+            f"{d:+.4f} ({rel:+.1%}) | ±10 % | {yes(abs(rel) <= DEPTH_TOL)} |"
+        )
     mx = runs["max"]["metrics"]
     stride, duty = mx["stride_length"], mx["duty_factor"]
     walk = stride / (duty * mx["period"]) if duty > 0 else float("nan")
@@ -196,13 +226,19 @@ def main() -> None:
     for lv in ("min", "avg", "max"):
         m = runs[lv]["metrics"]
         c = m["drivers"]["crank"]
-        lines.append(f"| {lv} | {m['step_height']:.4f} | {m['stride_length']:.4f} | {m['foot_speed_min']:.4f} / "
-                     f"{m['foot_speed_max']:.4f} | {m['foot_acceleration_max']:.3f} | {c['effort_peak']:.4f} | "
-                     f"{c['power_mean_positive']:.4f} |")
+        lines.append(
+            f"| {lv} | {m['step_height']:.4f} | {m['stride_length']:.4f} | {m['foot_speed_min']:.4f} / "
+            f"{m['foot_speed_max']:.4f} | {m['foot_acceleration_max']:.3f} | {c['effort_peak']:.4f} | "
+            f"{c['power_mean_positive']:.4f} |"
+        )
 
-    lines += ["", "## Table 2: sub-loops", "",
-              "| loop | angle | L3 | paper (deg) | ours (deg) | difference lo / hi | met (±5°) |",
-              "|---|---|---|---|---|---|---|"]
+    lines += [
+        "",
+        "## Table 2: sub-loops",
+        "",
+        "| loop | angle | L3 | paper (deg) | ours (deg) | difference lo / hi | met (±5°) |",
+        "|---|---|---|---|---|---|---|",
+    ]
     loops = {lp["name"]: lp for lp in classify["loops"]}
     for name, angles in TABLE2.items():
         lp = loops.get(name)
@@ -213,19 +249,25 @@ def main() -> None:
                     continue
                 lo, hi = lp["ranges"][lv][f"{ang}_deg"]
                 dlo, dhi = lo - plo, hi - phi
-                lines.append(f"| {name} | {ang} | {lv} | {plo}–{phi} | {lo:.1f}–{hi:.1f} | {dlo:+.1f} / {dhi:+.1f} | "
-                             f"{yes(max(abs(dlo), abs(dhi)) <= ANGLE_TOL)} |")
+                lines.append(
+                    f"| {name} | {ang} | {lv} | {plo}–{phi} | {lo:.1f}–{hi:.1f} | {dlo:+.1f} / {dhi:+.1f} | "
+                    f"{yes(max(abs(dlo), abs(dhi)) <= ANGLE_TOL)} |"
+                )
     lines += ["", "| loop | paper type / label / transmission | ours | met |", "|---|---|---|---|"]
     for name, (ptype, plabel, plinear) in TABLE2_TYPES.items():
         lp = loops.get(name)
         if lp is None:
-            lines.append(f"| {name} | {ptype} / {plabel} / {'linear' if plinear else 'non-linear'} | missing | **no** |")
+            lines.append(
+                f"| {name} | {ptype} / {plabel} / {'linear' if plinear else 'non-linear'} | missing | **no** |"
+            )
             continue
         tr = lp.get("transmission") or {}
         ok = lp["type"] == ptype and lp["label"] == plabel and bool(tr.get("linear")) == plinear
-        lines.append(f"| {name} | {ptype} / {plabel} / {'linear' if plinear else 'non-linear'} | {lp['type']} / "
-                     f"{lp['label']} / {'linear' if tr.get('linear') else 'non-linear'} (index "
-                     f"{tr.get('linearity_index', float('nan')):.3g}, k = {tr.get('k', float('nan')):.3g}) | {yes(ok)} |")
+        lines.append(
+            f"| {name} | {ptype} / {plabel} / {'linear' if plinear else 'non-linear'} | {lp['type']} / "
+            f"{lp['label']} / {'linear' if tr.get('linear') else 'non-linear'} (index "
+            f"{tr.get('linearity_index', float('nan')):.3g}, k = {tr.get('k', float('nan')):.3g}) | {yes(ok)} |"
+        )
 
     lines += ["", "## Qualitative findings (L3 = avg)", "", "| finding | holds | evidence |", "|---|---|---|"]
     lines += [f"| {what} | {yes(ok)} | {why} |" for what, ok, why in qual]
@@ -234,15 +276,22 @@ def main() -> None:
     Ls = [r["parameters"]["L3"] for r in fine_runs]
     mono_h = all(b > a for a, b in zip(heights, heights[1:], strict=False))
     mono_d = all(b > a for a, b in zip(depths, depths[1:], strict=False))
-    lines.append(f"| step height increases with L3 | {yes(mono_h)} | " + ", ".join(
-        f"{h:.4f}" for h in heights) + f" m at L3 = {Ls[0]:.4f} … {Ls[-1]:.4f} m |")
-    lines.append(f"| depth below O2 increases with L3 | {yes(mono_d)} | " + ", ".join(f"{d:.4f}" for d in depths) + " m |")
+    lines.append(
+        f"| step height increases with L3 | {yes(mono_h)} | "
+        + ", ".join(f"{h:.4f}" for h in heights)
+        + f" m at L3 = {Ls[0]:.4f} … {Ls[-1]:.4f} m |"
+    )
+    lines.append(
+        f"| depth below O2 increases with L3 | {yes(mono_d)} | " + ", ".join(f"{d:.4f}" for d in depths) + " m |"
+    )
 
     misses = [ln for ln in lines if "**no**" in ln]
     lines += ["", "## Misses", ""]
     if misses:
-        lines += [f"{len(misses)} rows above miss their target; see `docs/horse_leg_model.md` for why the "
-                  "reconstruction gives way where it does."]
+        lines += [
+            f"{len(misses)} rows above miss their target; see `docs/horse_leg_model.md` for why the "
+            "reconstruction gives way where it does."
+        ]
     else:
         lines += ["None: every target above is met."]
     out = ROOT / args.output

@@ -872,8 +872,8 @@ def write_yaml(x, defs, rep, path=YAML_PATH):
     w(f"  foot: {{joints: [J, H, G], input: [{', '.join(pa)}], output: [{', '.join(pb)}]}}"
       "  # rigid: alpha - beta constant")
     w("")
-    w("analysis:  # the paper's Table 1")
-    w("  type: kinematic")
+    w("analysis:  # the paper's Table 1; `--analysis dynamic` runs the paper's Baumgarte-Euler method")
+    w("  type: inverse  # exact kinematics plus the crank torque and joint reactions (the paper's Eq. 12-13)")
     w("  t_end: 4.0")
     w("  dt: 0.001")
     w("  integrator: euler")
