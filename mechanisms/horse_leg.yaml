@@ -48,7 +48,7 @@ points:  # reference pose: crank angle 0, L3 = avg
   I: [-0.186334106905, -0.108902511064]  # parallelogram-2 vertex on the tibia
   J: [0.118776036917, -0.155095778383]  # cannon end, hoof vertex
   H: [-0.0872262123135, -0.0462299065405]  # hoof vertex (parallelogram 2)
-  G: [0.0468883290871, -0.262180321258]  # toe (end effector)
+  G: [0.045956589286, -0.261548913173]  # toe (end effector)
 
 ground: [O1, O2]
 
@@ -65,7 +65,7 @@ bodies:
   cord_EC: {type: bar, points: [E, C], length: 0.155240921481, density: 0.05}  # tendon
   cannon: {type: bar, points: [F, J], length: 0.117261375261, density: 0.2}  # cannon
   cord_CJ: {type: bar, points: [C, J], length: 0.158612148932, density: 0.05}  # tendon
-  hoof: {type: triangle, points: [J, H, G], lengths: [0.232999366394, 0.254207182888, 0.128976516699], density: 0.3}  # hoof; sides JH, HG, GJ
+  hoof: {type: triangle, points: [J, H, G], lengths: [0.232999366394, 0.253179646218, 0.128976516699], density: 0.3}  # hoof; sides JH, HG, GJ
   cord_HI: {type: bar, points: [H, I], length: 0.117261375261, density: 0.05}  # tendon
 
 joints:  # a revolute joint's point is its name
@@ -120,9 +120,9 @@ gait:
   ground_tolerance: "2%"  # stance: toe y <= min y + 2 % of the step height, the same rule for every run
 
 # Fit summary (tools/reconstruct_horse_leg.py; target in brackets):
-#   min: duty 0.065 [0.1782], depth below O2 0.118 m [0.073], step height 0.0422 m
-#   avg: duty 0.067 [0.227], depth below O2 0.116 m [0.1924], step height 0.0436 m
-#   max: duty 0.088 [0.3267], depth below O2 0.097 m [0.281], step height 0.0471 m
+#   min: duty 0.066 [0.1782], depth below O2 0.117 m [0.073], step height 0.0426 m
+#   avg: duty 0.067 [0.227], depth below O2 0.115 m [0.1924], step height 0.0439 m
+#   max: duty 0.088 [0.3267], depth below O2 0.096 m [0.281], step height 0.0473 m
 # Depth increases with L3: False; step height increases with L3: True.
-# Toe is the lowest joint: False (joint F reaches 0.056 m below the toe's lowest point).
+# Toe is the lowest joint: False (joint F reaches 0.057 m below the toe's lowest point).
 # These misses are explained in docs/horse_leg_model.md.

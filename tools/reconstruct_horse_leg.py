@@ -943,16 +943,53 @@ def read_yaml(path=YAML_PATH):
     return x, {k: int(v) for k, v in br.items()}, defs, par, doc
 
 
+def _t2_worst(rep) -> float:
+    return max(max(abs(e) for e in r["error"]) for levs in rep["table2"].values() for r in levs.values()
+               if r["target"] is not None)
+
+
+def _qual_flags(rep) -> tuple:
+    q = rep["qualitative"]["avg"]
+    return (q["speed_rises_into_touchdown"], q["speed_drops_after_touchdown"],
+            q["accel_peak_before_touchdown_T"] <= 0.25, rep["monotone"]["step_height_dense"])
+
+
+def trim_toe(x, defs, step_deg=0.5, max_deg=6.0):
+    """Last stage: turn the toe G about J within the hoof (|JG| kept) by the smallest angle that
+    brings every Table 2 range within +-5 deg, if one exists, without losing a qualitative finding
+    at avg (e.g. the |a| peak must stay inside the last quarter period before touchdown).
+
+    Why: the global fit leaves the foot beta range as a whole ~5 deg high (its alpha - beta, the
+    hoof angle at J, is off by ~4 deg); only the toe's place on the hoof moves that row, and the
+    depth and duty factor it also moves are far off either way. Returns (x, angle in deg)."""
+    base = report(x, defs)
+    if _t2_worst(base) <= 5.0:
+        return x, 0.0
+    flags = _qual_flags(base)
+    gu, gv = x[IDX["gu"]], x[IDX["gv"]]
+    for k in range(1, int(max_deg / step_deg) + 1):
+        for sign in (-1.0, 1.0):
+            d = math.radians(sign * k * step_deg)
+            y = x.copy()
+            y[IDX["gu"]], y[IDX["gv"]] = math.cos(d) * gu - math.sin(d) * gv, math.sin(d) * gu + math.cos(d) * gv
+            rep = report(y, defs)
+            if _t2_worst(rep) <= 5.0 and all(a >= b for a, b in zip(_qual_flags(rep), flags, strict=True)):
+                return y, math.degrees(d)
+    return x, 0.0
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--check", action="store_true", help="only score mechanisms/horse_leg.yaml as shipped")
     ap.add_argument("--yaml", default=str(YAML_PATH), help="the YAML to write or check")
     ap.add_argument("--rewrite", action="store_true",
                     help="rewrite the YAML from its own parameters (no refit; e.g. after a comment change)")
+    ap.add_argument("--trim-toe", action="store_true",
+                    help="apply only the last stage (trim_toe) to the shipped YAML's parameters and rewrite it")
     ap.add_argument("--json", help="also write the full report as JSON to this file")
     args = ap.parse_args(argv)
     t0 = time.time()
-    if args.check or args.rewrite:
+    if args.check or args.rewrite or args.trim_toe:
         x, br, defs, par, _ = read_yaml(args.yaml)
         if br != BRANCHES:
             print(f"note: branches in the file {br} differ from the fit's {BRANCHES}; scoring the file's")
@@ -960,6 +997,9 @@ def main(argv=None):
         print("parallelogram exactness (m): " + ", ".join(f"{k} {v:+.1e}" for k, v in par.items()))
     else:
         x, defs = fit()
+    if not (args.check or args.rewrite):
+        x, turned = trim_toe(x, defs)
+        print(f"toe trimmed by {turned:+.1f} deg about J" if turned else "toe not trimmed")
     rep = report(x, defs)
     if not args.check:
         write_yaml(x, defs, rep, args.yaml)
