@@ -205,7 +205,9 @@ def _check_branch(model, q_old, q_pred, q_new, sign, f, when: str, ratio: float 
             f"the solution jumped to another assembly branch while {when} (at {_describe_drivers(model, f)})",
             details=[
                 f"Newton moved the predicted pose by {corr:.3g} m for a step of {step:.3g} m",
-                "take a smaller time step, or check the geometry near this pose",
+                f"joints involved: {', '.join(involved_owners(model, C.jacobian(model, q_new[None])[0], f))}",
+                "near a dead point (two links close to straight) this is the geometry locking up; "
+                "otherwise take a smaller time step",
             ],
         )
     if sign is not None:

@@ -23,7 +23,12 @@ def parameters(attrs: dict[str, Any]) -> dict[str, Any]:
 
 
 def run_metrics(attrs: dict[str, Any], fetch: Fetch, has: Has, rule: GroundRule) -> tuple[dict | None, str]:
-    """(metrics, note). Metrics are None, with the reason in `note`, when they cannot be taken."""
+    """(metrics, note). Metrics are None, with the reason in `note`, when they cannot be taken. A run
+    that stopped early (lock-up, branch jump, ...) gets none: its samples do not end at t_end."""
+    status = attrs.get("status", "ok")
+    if status != "ok":
+        message = attrs.get("message") or ""
+        return None, f"the run did not finish (status {status}){': ' + message if message else ''}"
     period = attrs.get("period")
     if period is None or not math.isfinite(float(period)):
         return None, "no rotational driver: no crank period to take metrics over"
