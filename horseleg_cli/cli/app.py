@@ -592,7 +592,16 @@ def print_loop_table(result: dict, title: str) -> None:
         err.print(f"  {escape(str(note))}")
 
 
+def _terminated(signum, frame) -> None:
+    """SIGTERM ends a run like Ctrl-C: the samples so far are kept (status "interrupted"), temporary
+    files are removed, exit code 130."""
+    raise KeyboardInterrupt
+
+
 def main() -> None:
+    import signal
+
+    signal.signal(signal.SIGTERM, _terminated)
     app()
 
 
