@@ -17,7 +17,7 @@ venv: $(STAMP)
 
 demo: $(STAMP)
 	@mkdir -p demo-output
-	$(BIN)/horseleg sweep mechanisms/horse_leg.yaml --l3 min,avg,max --analysis inverse --jobs 2 \
+	$(BIN)/horseleg sweep mechanisms/horse_leg.yaml --l3 min,avg,max --jobs 2 \
 		-o demo-output/horse_leg_sweep.h5 --force
 	$(BIN)/horseleg summary demo-output/horse_leg_sweep.h5
 

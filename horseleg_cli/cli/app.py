@@ -295,6 +295,9 @@ def print_run_table(entries: list[dict], title: str, rule_text: str | None = Non
 @handle_errors
 def info(
     results: Annotated[Path, typer.Argument(help="results file (.h5)")],
+    datasets: Annotated[
+        bool, typer.Option("--datasets", help="list every run's datasets (default: only for a single run)")
+    ] = False,
     as_json: JsonOpt = False,
 ) -> None:
     """List a results file's runs and datasets."""
@@ -332,7 +335,7 @@ def info(
         params = at.get("parameters") or {}
         if params:
             err.print("  parameters: " + ", ".join(f"{k}={fmt(v)}" for k, v in params.items()))
-        if len(runs) <= 3:
+        if len(runs) == 1 or datasets:
             for d in r["datasets"]:
                 err.print(f"    {escape(d['path']):<40} {str(tuple(d['shape'])):<14} {escape(d['unit'] or '')}")
         else:
