@@ -235,22 +235,10 @@ def parse_driver_setting(text: str) -> tuple[str, str]:
 
 def summarise_record(record, rule=None) -> dict:
     from horseleg_cli.analysis.gait import GroundRule
-    from horseleg_cli.runs.summary import parameters, run_metrics
+    from horseleg_cli.runs.summary import run_entry
 
-    rule = rule or GroundRule()
     ds = record.datasets
-    metrics, note = run_metrics(record.attrs, lambda p: ds[p][0], lambda p: p in ds, rule)
-    entry = {
-        "name": record.name,
-        "status": record.attrs["status"],
-        "analysis": record.attrs["analysis"],
-        "samples": record.attrs["samples"],
-        "parameters": parameters(record.attrs),
-        "metrics": metrics,
-    }
-    if note:
-        entry["note"] = note
-    return entry
+    return run_entry(record.name, record.attrs, lambda p: ds[p][0], lambda p: p in ds, rule or GroundRule())
 
 
 METRIC_COLUMNS = [
@@ -397,18 +385,14 @@ def summary(
 ) -> None:
     """Gait metrics per run over the last crank period [t_end - T, t_end)."""
     from horseleg_cli.io.results import ResultsFile
-    from horseleg_cli.runs.summary import parameters, run_metrics
+    from horseleg_cli.runs.summary import run_entry
 
     with ResultsFile(results) as rf:
         rule = ground_rule(rf.mechanism_text, ground_tolerance, ground_line, stance_direction)
-        entries = []
-        for name in rf.run_names:
-            attrs = rf.run_attrs(name)
-            metrics, note = run_metrics(attrs, lambda p, n=name: rf.dataset(n, p), lambda p, n=name: rf.has(n, p), rule)
-            e = {"name": name, "status": attrs.get("status"), "parameters": parameters(attrs), "metrics": metrics}
-            if note:
-                e["note"] = note
-            entries.append(e)
+        entries = [
+            run_entry(n, rf.run_attrs(n), lambda p, n=n: rf.dataset(n, p), lambda p, n=n: rf.has(n, p), rule)
+            for n in rf.run_names
+        ]
     if as_json:
         emit_json(clean_json({"ground_rule": rule.describe(), "runs": entries}))
     else:
@@ -544,8 +528,9 @@ def classify(
             levels[name] = [v.strip() for v in values.split(",")]
         if l3 is not None:
             levels["L3"] = [v.strip() for v in l3.split(",")]
-        result = classify_mechanism(read_text(file), str(file), levels=levels or None, dt=dt,
-                                    linear_threshold=linear_threshold)
+        result = classify_mechanism(
+            read_text(file), str(file), levels=levels or None, dt=dt, linear_threshold=linear_threshold
+        )
         title = str(file)
     if as_json:
         emit_json(clean_json(result))
@@ -567,8 +552,16 @@ def print_loop_table(result: dict, title: str) -> None:
     from rich import box
 
     table = Table(title=title, title_justify="left", box=box.SIMPLE_HEAD, pad_edge=False)
-    for head, justify in (("loop", "left"), ("level", "left"), ("alpha deg", "right"), ("beta deg", "right"),
-                          ("transm.", "left"), ("k", "right"), ("type", "left"), ("label", "left")):
+    for head, justify in (
+        ("loop", "left"),
+        ("level", "left"),
+        ("alpha deg", "right"),
+        ("beta deg", "right"),
+        ("transm.", "left"),
+        ("k", "right"),
+        ("type", "left"),
+        ("label", "left"),
+    ):
         table.add_column(head, justify=justify, no_wrap=True)
     for lp in result["loops"]:
         tr = lp.get("transmission") or {}
@@ -576,10 +569,13 @@ def print_loop_table(result: dict, title: str) -> None:
         for i, (lv, r) in enumerate(ranges):
             first = i == 0
             table.add_row(
-                escape(lp["name"]) if first else "", escape(lv), _range_text(r.get("alpha_deg")),
+                escape(lp["name"]) if first else "",
+                escape(lv),
+                _range_text(r.get("alpha_deg")),
                 _range_text(r.get("beta_deg")),
                 ("linear" if tr.get("linear") else "non-lin.") if first and tr else "",
-                fmt(tr.get("k"), 3) if first else "", escape(str(lp.get("type") or "-")) if first else "",
+                fmt(tr.get("k"), 3) if first else "",
+                escape(str(lp.get("type") or "-")) if first else "",
                 escape(str(lp.get("label") or "-")) if first else "",
             )
     err.print(table)
@@ -589,8 +585,10 @@ def print_loop_table(result: dict, title: str) -> None:
         mu = lp.get("transmission_angle_deg")
         mu_text = f", transmission angle {_range_text(mu)} deg" if mu else ""
         sign = (lp.get("transmission") or {}).get("sign")
-        err.print(f"  {escape(lp['name'])}: {escape('-'.join(lp['joints']))}"
-                  f"{', sign ' + sign if sign else ''}{escape(extra)}{mu_text}")
+        err.print(
+            f"  {escape(lp['name'])}: {escape('-'.join(lp['joints']))}"
+            f"{', sign ' + sign if sign else ''}{escape(extra)}{mu_text}"
+        )
     for note in result.get("notes") or []:
         err.print(f"  {escape(str(note))}")
 

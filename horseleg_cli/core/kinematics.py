@@ -51,16 +51,18 @@ def column_scale(model) -> np.ndarray:
     return s
 
 
-def row_scale(model, f: np.ndarray) -> np.ndarray:
-    """Brings every constraint row to metres: angle rows times the size, distance rows over f."""
+def row_scale(model, f: np.ndarray, angle: float | None = None) -> np.ndarray:
+    """Brings every constraint row to metres: angle rows times `angle` (default the mechanism's
+    size; 1 keeps them in rad), distance rows over f (so they read |d| - f)."""
+    angle = model.length_scale if angle is None else angle
     s = np.ones(model.n_rows)
     o = model.row_offsets
     sl = model.sliders.count
     if sl:
-        s[o["sliders"] + 1 : o["sliders"] + 2 * sl : 2] = model.length_scale
+        s[o["sliders"] + 1 : o["sliders"] + 2 * sl : 2] = angle
     na = model.angle_drivers.count
     if na:
-        s[o["angle_drivers"] : o["angle_drivers"] + na] = model.length_scale
+        s[o["angle_drivers"] : o["angle_drivers"] + na] = angle
     nd = model.distance_drivers.count
     if nd:
         fd = np.abs(f[model.distance_drivers.driver])
@@ -70,9 +72,7 @@ def row_scale(model, f: np.ndarray) -> np.ndarray:
 
 def scaled_residual_norm(model, r: np.ndarray, f: np.ndarray) -> float:
     """Max-norm of the residual, positions in m and angles in rad, distance rows as |d| - f."""
-    rs = row_scale(model, f)
-    rs[rs == model.length_scale] = 1.0  # angle rows in rad
-    return float(np.max(np.abs(r * rs))) if r.size else 0.0
+    return float(np.max(np.abs(r * row_scale(model, f, angle=1.0)))) if r.size else 0.0
 
 
 def involved_owners(model, J: np.ndarray, f: np.ndarray, limit: int = 6) -> list[str]:

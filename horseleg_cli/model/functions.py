@@ -46,18 +46,19 @@ class DriverFunctions:
             fdd[:, index] = spline(tt, 2)
         return f, fd, fdd
 
-    def cycle_period(self, index: int) -> float | None:
-        """The period of driver `index`'s cycle: 2 pi / |rate| for a turning crank, 2 pi / omega for a
-        harmonic motion, the table's period for a periodic table; None for a constant."""
+    def cycle_period(self, index: int, turns: bool = True) -> tuple[float | None, str]:
+        """The period of driver `index`'s cycle and how it was found: the table's period for a
+        periodic table; 2 pi / |rate| when the value `turns` (a crank angle) at a constant rate;
+        2 pi / omega for a harmonic motion; (None, "") otherwise."""
         for i, _spline, period in self.tables:
             if i == index:
-                return period
+                return (period, "periodic table") if period else (None, "")
         a, b, c, w, p = self.abcwp[index]
-        if b != 0:
-            return 2 * np.pi / abs(b)
+        if turns and b != 0:
+            return float(2 * np.pi / abs(b)), "2π/|rate|"
         if c != 0 and w != 0:
-            return 2 * np.pi / abs(w)
-        return None
+            return float(2 * np.pi / abs(w)), "harmonic, 2π/ω"
+        return None, ""
 
     def with_constant(self, index: int, value: float) -> DriverFunctions:
         """The same functions with driver `index` held at `value` (a sweep level)."""

@@ -439,20 +439,12 @@ def _levels(model: Model, levels: Mapping[str, Sequence[str]] | None) -> list[_L
 def _period(model: Model, held: set[str]) -> tuple[float | None, str]:
     """One cycle: the first rotational driver's 2π/|rate| (2π/ω for a harmonic rocker, a periodic
     table's period); else a driver with a harmonic or periodic motion that is not held at a level."""
-    fns = model.functions
-    tables = {i: per for i, _, per in fns.tables}
     ordered = [d for d in model.drivers if d.kind == "rotational"] + \
               [d for d in model.drivers if d.kind != "rotational" and d.name not in held]
     for d in ordered:
-        a, b, c, w, p = (float(x) for x in fns.abcwp[d.column])
-        if d.column in tables:
-            if tables[d.column]:
-                return tables[d.column], f"driver '{d.name}' (periodic table)"
-            continue
-        if d.kind == "rotational" and b != 0.0:
-            return 2.0 * math.pi / abs(b), f"driver '{d.name}' (2π/|rate|)"
-        if c != 0.0 and w != 0.0:
-            return 2.0 * math.pi / abs(w), f"driver '{d.name}' (harmonic, 2π/ω)"
+        period, how = model.functions.cycle_period(d.column, turns=d.kind == "rotational")
+        if period is not None:
+            return period, f"driver '{d.name}' ({how})"
     return None, ""
 
 

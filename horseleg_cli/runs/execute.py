@@ -22,7 +22,7 @@ from horseleg_cli.core.data import Trajectory
 from horseleg_cli.errors import ModelError, NumericalError, RunInterrupted, SpecError, UsageError
 from horseleg_cli.io.results import RunRecord, run_name
 from horseleg_cli.model.compile import Model, compile_model
-from horseleg_cli.spec.load import LoadedSpec, Override, parse_spec
+from horseleg_cli.spec.load import Override, parse_spec, suggest
 
 ANALYSES = ("kinematic", "inverse", "dynamic")
 
@@ -101,22 +101,21 @@ def period_of(model: Model, functions) -> float | None:
     or periodic-table motion); None without one."""
     for d in model.drivers:
         if d.kind == "rotational":
-            return functions.cycle_period(d.column)
+            return functions.cycle_period(d.column)[0]
     return None
 
 
-def resolve_drivers(model: Model, loaded: LoadedSpec, settings: tuple[tuple[str, str], ...]):
+def resolve_drivers(model: Model, settings: tuple[tuple[str, str], ...], option: str = "--driver"):
     """Apply `--driver NAME=VALUE` settings: a level name or a number in the file's units.
-    Returns (functions, attrs)."""
+    Returns (functions, attrs). The one check of such settings: `sweep` runs it on every value
+    before anything starts; `option` is the flag the user typed, for messages."""
     functions = model.functions
     attrs: dict[str, Any] = {}
     names = [d.name for d in model.drivers]
     for name, value in settings:
         if name not in names:
-            from horseleg_cli.spec.load import suggest
-
             raise SpecError(
-                "--driver",
+                option,
                 [("", f"no driver named '{name}'{suggest(name, names)}; drivers: {', '.join(names) or 'none'}")],
             )
         d = model.driver(name)
@@ -129,11 +128,17 @@ def resolve_drivers(model: Model, loaded: LoadedSpec, settings: tuple[tuple[str,
             except ValueError:
                 allowed = ", ".join(d.levels) if d.levels else "none declared"
                 raise SpecError(
-                    "--driver",
-                    [("", f"driver '{name}': '{value}' is neither a number nor a level (levels: {allowed})")],
+                    option,
+                    [
+                        (
+                            "",
+                            f"driver '{name}': '{value}' is neither a number nor a level{suggest(value, d.levels)}; "
+                            f"levels: {allowed}; or give a number in the file's units",
+                        )
+                    ],
                 ) from None
             if not math.isfinite(si):
-                raise SpecError("--driver", [("", f"driver '{name}': '{value}' is not a finite number")])
+                raise SpecError(option, [("", f"driver '{name}': '{value}' is not a finite number")])
         functions = functions.with_constant(d.column, si)
         attrs[name] = si
         attrs[f"{name}_level"] = level if level is not None else ""
@@ -154,7 +159,7 @@ def execute(request: RunRequest, progress: Callable[[int, int], None] | None = N
     except ModelError as exc:  # say which file; the core does not know files
         exc.message = f"{request.file}: {exc.message}"
         raise
-    functions, driver_attrs = resolve_drivers(model, loaded, request.drivers)
+    functions, driver_attrs = resolve_drivers(model, request.drivers)
     opts = request.options.validate()
     a = model.analysis
     analysis = opts.analysis or a.type

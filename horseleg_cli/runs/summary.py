@@ -71,6 +71,22 @@ def run_metrics(attrs: dict[str, Any], fetch: Fetch, has: Has, rule: GroundRule)
     return metrics, ""
 
 
+def run_entry(name: str, attrs: dict[str, Any], fetch: Fetch, has: Has, rule: GroundRule) -> dict[str, Any]:
+    """One run as `summary --json` / `sweep --json` print it; `note` says why metrics are missing."""
+    metrics, note = run_metrics(attrs, fetch, has, rule)
+    entry = {
+        "name": name,
+        "status": attrs.get("status"),
+        "analysis": attrs.get("analysis"),
+        "samples": attrs.get("samples"),
+        "parameters": parameters(attrs),
+        "metrics": metrics,
+    }
+    if note:
+        entry["note"] = note
+    return entry
+
+
 def flat_metrics(metrics: dict | None) -> dict[str, float]:
     """One level of scalars for a sweep table: driver metrics become '<driver>.<key>'."""
     out: dict[str, float] = {}

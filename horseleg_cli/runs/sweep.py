@@ -17,8 +17,8 @@ import numpy as np
 
 from horseleg_cli.errors import HorselegError, SpecError
 from horseleg_cli.model.compile import compile_model
-from horseleg_cli.runs.execute import RunOptions, RunRequest, execute
-from horseleg_cli.spec.load import Override, parse_scalar, parse_spec, suggest
+from horseleg_cli.runs.execute import RunOptions, RunRequest, execute, resolve_drivers
+from horseleg_cli.spec.load import Override, parse_scalar, parse_spec
 
 
 @dataclass(frozen=True)
@@ -81,30 +81,10 @@ def plan(text: str, file: str, axes: Sequence[Axis], options: RunOptions) -> lis
     """One request per combination, each checked before anything runs."""
     base = parse_spec(text, file)
     model = compile_model(base)
-    drivers = {d.name: d for d in model.drivers}
-    for a in axes:
-        if a.kind != "driver":
-            continue
-        if a.name not in drivers:
-            names = list(drivers)
-            raise SpecError(
-                a.option,
-                [("", f"no driver named '{a.name}'{suggest(a.name, names)}; drivers: {', '.join(names) or 'none'}")],
-            )
-        d = drivers[a.name]
-        for v in a.values:
-            if isinstance(v, str) and v not in d.levels:
-                allowed = ", ".join(d.levels) if d.levels else "none declared"
-                raise SpecError(
-                    a.option,
-                    [
-                        (
-                            "",
-                            f"driver '{a.name}' has no level '{v}'{suggest(v, d.levels)}; "
-                            f"levels: {allowed}; or give numbers in the file's units",
-                        )
-                    ],
-                )
+    for a in axes:  # every driver value must be a level or a number
+        if a.kind == "driver":
+            for v in a.values:
+                resolve_drivers(model, ((a.name, str(v)),), option=a.option)
     for a in axes:  # every override value must give a valid file
         if a.kind == "set":
             for v in a.values:
