@@ -137,3 +137,23 @@ def test_assembles_and_turns_at_every_l3(doc, tool):
     pts0, _, _ = tool.solve(x[:, None], np.array([0.0]), np.array([[doc["drivers"]["L3"]["levels"]["avg"]]]), br)
     for n in "ABCDEFGHIJ":
         assert np.allclose(pts0[n][0, 0, 0], doc["points"][n], atol=1e-9), n
+
+
+def test_depth_bound_is_consistent(tool):
+    """The depth bound of docs/horse_leg_model.md §6: the shipped toe is one member of the relaxed
+    family, so its own worst depth error cannot be below the bound; the physical family is a subset
+    of the relaxed one, and dropping the avg level can only help."""
+    x, br, _, _, _ = tool.read_yaml(YAML)
+    tool.BRANCHES.update(br)
+    b = tool.depth_bound(x, n_samples=8000)
+    g = tool.derived(x[:, None])
+    theta = np.linspace(0, 2 * np.pi, 360, endpoint=False)
+    L3 = np.array([[float(g["L3min"][0]), float(g["L3avg"][0]), float(g["L3max"][0])]])
+    pts, _, _ = tool.solve(x[:, None], theta, L3, br)
+    depth = tool.O2[1] - pts["G"][0, :, :, 1].min(-1)
+    shipped = float(np.max(np.abs(depth / np.array(tool.DEPTH) - 1)))
+    relaxed, physical = b["relaxed"]["worst_relative_error"], b["physical"]["worst_relative_error"]
+    assert relaxed <= shipped + 1e-9
+    assert relaxed <= physical + 1e-9
+    assert b["relaxed_min_max"]["worst_relative_error"] <= relaxed + 1e-9
+    assert relaxed > 0.10  # the paper's three depths are out of reach of this geometry's angle histories

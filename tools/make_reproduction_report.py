@@ -161,6 +161,7 @@ def main() -> None:
         horseleg("sweep", mech, "--l3", f"{levels['min'] * k:.9g}:{levels['max'] * k:.9g}:7", "-o", str(fine))
         fine_runs = json.loads(horseleg("summary", str(fine), "--json"))["runs"]
         qual = qualitative(sweep, runs["avg"]["name"], runs["avg"]["metrics"])
+        bound = depth_bound(mech, Path(tmp) / "bound.json")
 
     now = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     version = horseleg("--version").strip()
@@ -292,12 +293,38 @@ def main() -> None:
             f"{len(misses)} rows above miss their target; see `docs/horse_leg_model.md` for why the "
             "reconstruction gives way where it does."
         ]
+    if bound and any("depth below O2 (m)" in ln for ln in misses):
+        rows = {"relaxed": "w, v free", "physical": "long tibia, hock and fetlock never below the toe's lowest point"}
+        lines += [
+            "",
+            "**Why the depth rows cannot be met by other lengths** (`tools/reconstruct_horse_leg.py --depth-bound`). "
+            "Table 2 fixes how the tibia and the cannon turn. The toe is then `O2 + R(φ_tibia) w + R(φ_cannon) v` "
+            f"for two constant vectors, each at most {bound['max_length_m']} m long. The best any choice of them "
+            "does, with this geometry's angle histories:",
+            "",
+            "| family | best worst-case depth error | depths min / avg / max (m) |",
+            "|---|---|---|",
+        ]
+        for key, what in rows.items():
+            r = bound[key]
+            lines.append(f"| {key}: {what} | {100 * r['worst_relative_error']:.1f} % | "
+                         + " / ".join(f"{v:.3f}" for v in r["depths_m"]) + " |")
     else:
         lines += ["None: every target above is met."]
     out = ROOT / args.output
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines) + "\n")
     print(f"wrote {out} ({len(misses)} misses)")
+
+
+def depth_bound(mech: str, out: Path) -> dict | None:
+    """The reconstruction script's depth bound for the shipped horse-leg topology, or None for
+    another mechanism (the bound reads the file as that topology)."""
+    if Path(mech).name != "horse_leg.yaml":
+        return None
+    subprocess.run([sys.executable, str(ROOT / "tools" / "reconstruct_horse_leg.py"), "--depth-bound", "--yaml",
+                    str(ROOT / mech), "--json", str(out)], check=True, capture_output=True, text=True)
+    return json.loads(out.read_text())
 
 
 def _file_units_per_metre(mech: str) -> float:

@@ -724,6 +724,81 @@ def report(x, defs, n_theta=N_REPORT, n_dense=41):
     return out
 
 
+DEPTH_BOUND_MAX_LENGTH = 0.5  # m: every lower-leg vector in the bound is at most this long (the model is ~0.3 m)
+
+
+def depth_bound(x, n_theta=360, n_samples=40000, seed=0):
+    """How close can ANY lower leg come to the paper's three depths, given the angle histories that
+    this geometry's Table 2 rows impose?
+
+    Table 2 fixes how the lower leg turns, not how long it is: the tibia angle follows from the
+    rocker (5R beta_3) and the parallelogram-1 interior angle, the cannon angle from the tibia and
+    the parallelogram-2 interior angle, and the hoof is parallel-guided by the tibia. So
+    toe - O2 = R(phi_tibia) w + R(phi_cannon) v for two constant vectors w (tibia + hoof, in the
+    tibia frame) and v (cannon, in the cannon frame), whatever the link lengths. We take the angle
+    histories of this geometry at the three L3 levels and minimise the worst relative depth error
+    over w and v, each at most DEPTH_BOUND_MAX_LENGTH long:
+
+    * ``relaxed``: w and v free (the toe may even sit above the hock);
+    * ``physical``: w = (|O2F|, 0) + g with |O2F| >= |O2C| (O2-F is the long side, 'lsls') and neither
+      the hock F nor the fetlock J ever below the toe's lowest point (the toe is what touches the
+      ground; the same test as the report's "toe is the lowest joint");
+    * ``*_min_max``: the same over the min and max levels only, so the bound does not depend on
+      where the avg level was put.
+
+    Random search (fixed seed) and a Nelder-Mead polish of the ten best samples. The shipped toe is
+    one member of the relaxed family, so its own error can never be below the relaxed bound (a
+    test holds the script to that)."""
+    g = derived(np.asarray(x, float)[:, None])
+    theta = np.linspace(0, 2 * np.pi, n_theta, endpoint=False)
+    L3 = np.array([[float(g["L3min"][0]), float(g["L3avg"][0]), float(g["L3max"][0])]])
+    pts, _, _ = solve(np.asarray(x, float)[:, None], theta, L3, BRANCHES)
+    pt = ang(pts["F"] - O2)[0]  # (3 levels, N) tibia O2->F
+    pc = ang(pts["J"] - pts["F"])[0]  # cannon F->J
+    target = np.array(DEPTH)
+    a_min = float(g["O2C"][0])
+    cap = DEPTH_BOUND_MAX_LENGTH
+
+    def rot_y(vx, vy, phi):  # y component of R(phi) (vx, vy)
+        return vx[..., None, None] * np.sin(phi) + vy[..., None, None] * np.cos(phi)
+
+    def cost(z, physical, levels=(0, 1, 2)):
+        """z (..., 5) = (a, vx, vy, gx, gy): tibia length, cannon vector, toe offset (tibia frame)."""
+        a, vx, vy, gx, gy = (z[..., k] for k in range(5))
+        zero = np.zeros_like(a)
+        y_hock = rot_y(a, zero, pt)
+        y_fetlock = y_hock + rot_y(vx, vy, pc)
+        y_toe = y_fetlock + rot_y(gx, gy, pt)
+        depth = -y_toe.min(-1)
+        c = np.abs(depth / target - 1)[..., list(levels)].max(-1)
+        lens = np.stack([np.abs(a), np.hypot(vx, vy), np.hypot(gx, gy)], -1)
+        c = c + 10 * np.maximum(lens - cap, 0).sum(-1)
+        if physical:
+            ground = y_toe.min(-1)  # the toe's lowest point is the ground line of that level
+            below = np.maximum(ground - np.minimum(y_hock, y_fetlock).min(-1), 0).max(-1)
+            c = c + 10 * np.maximum(a_min - a, 0) + 10 * below
+        return c, depth
+
+    rng = np.random.default_rng(seed)
+    out = {"max_length_m": cap, "n_crank_angles": n_theta, "levels_m": L3[0].tolist()}
+    for name, physical, levels in (("relaxed", False, (0, 1, 2)), ("physical", True, (0, 1, 2)),
+                                   ("relaxed_min_max", False, (0, 2)), ("physical_min_max", True, (0, 2))):
+        Z = rng.uniform(-cap, cap, (n_samples, 5)) / math.sqrt(2)
+        Z[:, 0] = rng.uniform(a_min if physical else 0.0, cap, n_samples)
+        c = np.concatenate([cost(Z[i:i + 4000], physical, levels)[0] for i in range(0, n_samples, 4000)])
+        best = None
+        for i in np.argsort(c)[:10]:
+            r = minimize(lambda z: float(cost(z[None], physical, levels)[0][0]), Z[i], method="Nelder-Mead",
+                         options=dict(xatol=1e-7, fatol=1e-8, maxiter=4000))
+            if best is None or r.fun < best.fun:
+                best = r
+        c_best, depth = cost(best.x[None], physical, levels)
+        out[name] = {"worst_relative_error": float(c_best[0]),
+                                                      "depths_m": [float(v) for v in depth[0]],
+                                                      "vectors_m": [float(v) for v in best.x]}
+    return out
+
+
 def print_report(rep, log=print):
     L = rep["levels"]
     log(f"L3 levels: min {L['min']:.5f}  avg {L['avg']:.5f}  max {L['max']:.5f} m")
@@ -986,9 +1061,28 @@ def main(argv=None):
                     help="rewrite the YAML from its own parameters (no refit; e.g. after a comment change)")
     ap.add_argument("--trim-toe", action="store_true",
                     help="apply only the last stage (trim_toe) to the shipped YAML's parameters and rewrite it")
+    ap.add_argument("--depth-bound", action="store_true",
+                    help="only print how close any lower leg can come to the paper's depths, given the angle "
+                         "histories Table 2 imposes on the shipped geometry (see depth_bound)")
     ap.add_argument("--json", help="also write the full report as JSON to this file")
     args = ap.parse_args(argv)
     t0 = time.time()
+    if args.depth_bound:
+        x, br, _, _, _ = read_yaml(args.yaml)
+        BRANCHES.update(br)
+        b = depth_bound(x)
+        print(f"depth targets {DEPTH} m at L3 = " + ", ".join(f"{v:.4f}" for v in b["levels_m"]) + " m; lower-leg "
+              f"vectors at most {b['max_length_m']} m")
+        for k in ("relaxed", "physical", "relaxed_min_max", "physical_min_max"):
+            r = b[k]
+            print(f"  {k:16s}: best worst-case relative depth error {100 * r['worst_relative_error']:.1f} % with depths "
+                  + ", ".join(f"{v:.4f}" for v in r["depths_m"]) + " m")
+        if args.json:
+            import json
+
+            Path(args.json).write_text(json.dumps(b, indent=1))
+        print(f"[{time.time() - t0:.0f} s]")
+        return 0
     if args.check or args.rewrite or args.trim_toe:
         x, br, defs, par, _ = read_yaml(args.yaml)
         if br != BRANCHES:
