@@ -157,3 +157,16 @@ def test_depth_bound_is_consistent(tool):
     assert relaxed <= physical + 1e-9
     assert b["relaxed_min_max"]["worst_relative_error"] <= relaxed + 1e-9
     assert relaxed > 0.10  # the paper's three depths are out of reach of this geometry's angle histories
+
+
+def test_v2_attempt_patch_still_applies():
+    """docs/horse_leg_attempts/ promises that its v2 patch applies to the current fitting script and
+    tests; keep that promise true (it had silently gone stale once)."""
+    import shutil
+    import subprocess
+
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        pytest.skip("needs a git checkout")
+    patch = ROOT / "docs" / "horse_leg_attempts" / "v2_reconstruct.patch"
+    r = subprocess.run(["git", "apply", "--check", str(patch)], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr

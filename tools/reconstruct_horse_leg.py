@@ -788,7 +788,7 @@ def depth_bound(x, n_theta=360, n_samples=40000, seed=0):
         c = np.concatenate([cost(Z[i:i + 4000], physical, levels)[0] for i in range(0, n_samples, 4000)])
         best = None
         for i in np.argsort(c)[:10]:
-            r = minimize(lambda z: float(cost(z[None], physical, levels)[0][0]), Z[i], method="Nelder-Mead",
+            r = minimize(lambda z, p=physical, lv=levels: float(cost(z[None], p, lv)[0][0]), Z[i], method="Nelder-Mead",
                          options=dict(xatol=1e-7, fatol=1e-8, maxiter=4000))
             if best is None or r.fun < best.fun:
                 best = r
@@ -1075,7 +1075,7 @@ def main(argv=None):
               f"vectors at most {b['max_length_m']} m")
         for k in ("relaxed", "physical", "relaxed_min_max", "physical_min_max"):
             r = b[k]
-            print(f"  {k:16s}: best worst-case relative depth error {100 * r['worst_relative_error']:.1f} % with depths "
+            print(f"  {k:16s}: best worst-case relative depth error {100 * r['worst_relative_error']:.1f} %, depths "
                   + ", ".join(f"{v:.4f}" for v in r["depths_m"]) + " m")
         if args.json:
             import json
