@@ -52,6 +52,7 @@ What it MINIMISES, in stages (all deterministic: fixed seeds, no parallel worker
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 import time
@@ -793,9 +794,8 @@ def depth_bound(x, n_theta=360, n_samples=40000, seed=0):
             if best is None or r.fun < best.fun:
                 best = r
         c_best, depth = cost(best.x[None], physical, levels)
-        out[name] = {"worst_relative_error": float(c_best[0]),
-                                                      "depths_m": [float(v) for v in depth[0]],
-                                                      "vectors_m": [float(v) for v in best.x]}
+        out[name] = {"worst_relative_error": float(c_best[0]), "depths_m": [float(v) for v in depth[0]],
+                     "vectors_m": [float(v) for v in best.x]}
     return out
 
 
@@ -1053,6 +1053,20 @@ def trim_toe(x, defs, step_deg=0.5, max_deg=6.0):
     return x, 0.0
 
 
+def _print_depth_bound(x, json_path, t0):
+    b = depth_bound(x)
+    print(f"depth targets {DEPTH} m at L3 = " + ", ".join(f"{v:.4f}" for v in b["levels_m"]) + " m; lower-leg "
+          f"vectors at most {b['max_length_m']} m")
+    for k in ("relaxed", "physical", "relaxed_min_max", "physical_min_max"):
+        r = b[k]
+        print(f"  {k:16s}: best worst-case relative depth error {100 * r['worst_relative_error']:.1f} %, depths "
+              + ", ".join(f"{v:.4f}" for v in r["depths_m"]) + " m")
+    if json_path:
+        Path(json_path).write_text(json.dumps(b, indent=1))
+    print(f"[{time.time() - t0:.0f} s]")
+    return 0
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--check", action="store_true", help="only score mechanisms/horse_leg.yaml as shipped")
@@ -1067,27 +1081,13 @@ def main(argv=None):
     ap.add_argument("--json", help="also write the full report as JSON to this file")
     args = ap.parse_args(argv)
     t0 = time.time()
-    if args.depth_bound:
-        x, br, _, _, _ = read_yaml(args.yaml)
-        BRANCHES.update(br)
-        b = depth_bound(x)
-        print(f"depth targets {DEPTH} m at L3 = " + ", ".join(f"{v:.4f}" for v in b["levels_m"]) + " m; lower-leg "
-              f"vectors at most {b['max_length_m']} m")
-        for k in ("relaxed", "physical", "relaxed_min_max", "physical_min_max"):
-            r = b[k]
-            print(f"  {k:16s}: best worst-case relative depth error {100 * r['worst_relative_error']:.1f} %, depths "
-                  + ", ".join(f"{v:.4f}" for v in r["depths_m"]) + " m")
-        if args.json:
-            import json
-
-            Path(args.json).write_text(json.dumps(b, indent=1))
-        print(f"[{time.time() - t0:.0f} s]")
-        return 0
-    if args.check or args.rewrite or args.trim_toe:
+    if args.check or args.rewrite or args.trim_toe or args.depth_bound:
         x, br, defs, par, _ = read_yaml(args.yaml)
         if br != BRANCHES:
             print(f"note: branches in the file {br} differ from the fit's {BRANCHES}; scoring the file's")
             BRANCHES.update(br)
+        if args.depth_bound:
+            return _print_depth_bound(x, args.json, t0)
         print("parallelogram exactness (m): " + ", ".join(f"{k} {v:+.1e}" for k, v in par.items()))
     else:
         x, defs = fit()
@@ -1100,8 +1100,6 @@ def main(argv=None):
         print(f"wrote {args.yaml}")
     print_report(rep)
     if args.json:
-        import json
-
         rep2 = {k: v for k, v in rep.items() if not k.startswith("_")}
         Path(args.json).write_text(json.dumps(rep2, indent=1, default=float))
     print(f"[{time.time() - t0:.0f} s]")
