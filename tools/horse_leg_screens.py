@@ -1,0 +1,279 @@
+"""Two screens of the horse-leg reconstruction that explain what the fit cannot reach (session 3).
+
+    .venv/bin/python tools/horse_leg_screens.py torque-window [--yaml FILE] [--json OUT]
+    .venv/bin/python tools/horse_leg_screens.py cannon-drives [--jobs 2] [--json OUT]
+
+``torque-window``: where in the crank cycle can stance fall so that the crank torque is negative in
+stance, as the paper reports? Table 2's 3-bar, 5-bar and parallelogram-1 rows fix the heavy part of
+the leg: the crank, coupler, upper triangle, 5R links, tibia, its drive and the parallelogram-1
+cords (the "frame" bodies below). Their torque tau = d(T + V)/d(theta) (energy method, the fit's
+own mass model) is a fixed curve of the crank angle. The lower leg (cannon, hoof, their cords) is
+light and its centre of mass bottoms out with the toe, so over a stance centred on the toe's
+lowest point it adds little. The screen prints, per L3 level, the crank-angle windows where the
+frame torque is negative, the stance window of the file's toe, and the stance means of both parts.
+
+``cannon-drives``: what if the cord that turns the cannon (v1: C-J, from the apex of the upper
+triangle) hung from another body? For every candidate carrier (each moving body the upper rows fix,
+and the ground) and both branches of the dyad J, the lower leg is refitted with the upper leg kept
+as shipped: the anchor P (2 coordinates in the carrier's frame), |FJ|, |PJ|, the vertex I on the
+tibia (2) and the toe on the hoof (2), by differential evolution on the fit's cost terms with the
+paper's priority: Table 2's parallelogram-2 and foot rows (x4 inside, as in the fit), the
+qualitative findings at avg (x3), depth and step height increasing with L3 (x5), no joint below the
+toe, a real walking loop, and the depth and duty rows at x0.3. A real loop: the toe path's area is
+at least 0.1 of its bounding box at every level (the shipped toe has 0.56 / 0.48 / 0.18; a toe
+that retraces one curve has 0) and the toe moves backward, +x, over 90 % of stance. One row per
+candidate is printed.
+
+Both read the fitting script's functions (tools/reconstruct_horse_leg.py); nothing here is fitted
+into the shipped YAML.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import importlib.util
+import json
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import differential_evolution
+
+ROOT = Path(__file__).resolve().parent.parent
+_spec = importlib.util.spec_from_file_location("reconstruct_horse_leg", ROOT / "tools" / "reconstruct_horse_leg.py")
+R = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(R)
+
+FRAME_BODIES = ("crank", "coupler", "hip_link", "rocker", "link_AD", "link_DC", "tibia", "link_DF", "cord_FE",
+                "cord_EC")
+
+
+@contextlib.contextmanager
+def bodies(names_or_list):
+    """Temporarily set the fitting script's body list, which its energy_torque reads (a subset of
+    names, or a full replacement list)."""
+    saved = list(R.BODIES)
+    if all(isinstance(b, str) for b in names_or_list):
+        R.BODIES[:] = [b for b in saved if b[0] in names_or_list]
+    else:
+        R.BODIES[:] = list(names_or_list)
+    try:
+        yield
+    finally:
+        R.BODIES[:] = saved
+
+
+def _windows(mask, theta_deg):
+    """[start, end) crank-angle intervals (deg) where a periodic boolean series is true."""
+    n = mask.size
+    if mask.all():
+        return [[0.0, 360.0]]
+    k0 = int(np.argmin(mask))  # start the walk on a false sample so no interval wraps unseen
+    out, start = [], None
+    for j in range(1, n + 1):
+        i = (k0 + j) % n
+        if mask[i] and start is None:
+            start = theta_deg[i]
+        elif not mask[i] and start is not None:
+            out.append([round(float(start), 1), round(float(theta_deg[i]), 1)])
+            start = None
+    return out
+
+
+def _shipped_points(yaml_path, n_theta):
+    x, br, defs, _, _ = R.read_yaml(yaml_path)
+    R.BRANCHES.update(br)
+    g = R.derived(x[:, None])
+    theta = np.linspace(0, 2 * np.pi, n_theta, endpoint=False)
+    L3 = np.array([[float(g["L3min"][0]), float(g["L3avg"][0]), float(g["L3max"][0])]])
+    pts, _, _ = R.solve(x[:, None], theta, L3, R.BRANCHES)
+    return x, defs, theta, L3, pts
+
+
+def torque_window(yaml_path=R.YAML_PATH, n_theta=720):
+    _, _, theta, L3, pts = _shipped_points(yaml_path, n_theta)
+    dth = theta[1] - theta[0]
+    deg = np.degrees(theta)
+    with bodies(FRAME_BODIES):
+        tau_frame = R.energy_torque(pts, dth)[0]
+    lower = [b[0] for b in R.BODIES if b[0] not in FRAME_BODIES]
+    with bodies(lower):
+        tau_lower = R.energy_torque(pts, dth)[0]
+    out = {"frame_bodies": list(FRAME_BODIES), "lower_bodies": lower, "levels": {}}
+    for i, lev in enumerate(R.LEVELS):
+        y = pts["G"][0, i, :, 1]
+        stance = R.events(y, dth)
+        neg = tau_frame[i] < 0
+        out["levels"][lev] = {
+            "L3_m": float(L3[0, i]),
+            "frame_torque_negative_deg": _windows(neg, deg),
+            "stance_deg": _windows(stance, deg),
+            "toe_lowest_deg": float(deg[np.argmin(y)]),
+            "hock_lowest_deg": float(deg[np.argmin(pts["F"][0, i, :, 1])]),
+            "stance_in_negative_window": float(np.mean(neg[stance])),
+            "stance_mean_frame_Nm": float(tau_frame[i][stance].mean()),
+            "stance_mean_lower_Nm": float(tau_lower[i][stance].mean()),
+        }
+    return out
+
+
+# ------------------------------------------------------------------------------ cannon drives
+CARRIERS = {"crank": ("O1", "A"), "coupler": ("A", "B"), "hip_link": ("B", "C"), "rocker": ("O2", "C"),
+            "link_AD": ("A", "D"), "link_DC": ("D", "C"), "link_DF": ("D", "F"), "cord_FE": ("F", "E"),
+            "cord_EC": ("E", "C"), "ground": ("O1", "O2")}
+# anchor P in the carrier frame (units of the carrier's length), |FJ|, |PJ| (m), I - F in the tibia
+# frame (units of |O2F|), G - J in the hoof frame (m)
+LOWER = [("pu", -1.5, 1.5), ("pv", -1.5, 1.5), ("FJ", 0.03, 0.3), ("PJ", 0.03, 0.6), ("iu", -1.5, 1.5),
+         ("iv", -0.6, 0.6), ("gu", -0.3, 0.3), ("gv", -0.3, 0.3)]
+N_SCREEN = 120  # crank angles per cycle in the screen
+
+
+class LowerLegScreen:
+    """The lower leg on a carrier, vectorised over a DE population; the upper leg as shipped."""
+
+    def __init__(self, carrier, branch, yaml_path=R.YAML_PATH, n_theta=N_SCREEN, min_area=0.1):
+        self.min_area = min_area
+        x, self.defs, theta, L3, pts = _shipped_points(yaml_path, n_theta)
+        self.dth = theta[1] - theta[0]
+        self.upper = {k: pts[k] for k in "ABCDEF"}
+        shape = pts["A"].shape
+        self.upper["O1"], self.upper["O2"] = np.broadcast_to(R.O1, shape), np.broadcast_to(R.O2, shape)
+        self.o2f = float(R.derived(x[:, None])["O2F"][0])
+        self.carrier, self.branch = carrier, branch
+        self.body_list = [b for b in R.BODIES if b[0] != "cord_CJ"] + [("cord_PJ", "bar", ("P", "J"), "tendon")]
+
+    def points(self, Z):
+        pu, pv, FJ, PJ, iu, iv, gu, gv = (z[:, None, None, None] for z in Z)
+        up = self.upper
+        q0, q1 = (up[n] for n in CARRIERS[self.carrier])
+        P = q0 + pu * (q1 - q0) + pv * R.perp(q1 - q0)
+        ex = (up["F"] - up["O2"]) / self.o2f
+        I_ = up["F"] + iu * self.o2f * ex + iv * self.o2f * R.perp(ex)
+        shape = (Z.shape[1],) + up["A"].shape[1:]
+        F = np.broadcast_to(up["F"], shape)
+        J, h2, sin_j = R.cci(F, np.broadcast_to(FJ[..., 0], shape[:-1]), np.broadcast_to(P, shape),
+                             np.broadcast_to(PJ[..., 0], shape[:-1]), self.branch)
+        H = J + (I_ - up["F"])
+        hx = (H - J) / np.linalg.norm(H - J, axis=-1)[..., None]
+        G = J + gu * hx + gv * R.perp(hx)
+        pts = {k: np.broadcast_to(v, shape) for k, v in up.items() if k not in ("O1", "O2")}
+        pts.update(I=np.broadcast_to(I_, shape), J=J, H=H, G=G, P=np.broadcast_to(P, shape))
+        return pts, h2, sin_j
+
+    def cost(self, Z, detail=False):
+        Z = np.atleast_2d(np.asarray(Z, float).T).T if np.ndim(Z) == 1 else np.asarray(Z, float)
+        if Z.ndim == 1:
+            Z = Z[:, None]
+        dth = self.dth
+        with np.errstate(all="ignore"):
+            pts, h2, sin_j = self.points(Z)
+            c = 1e4 * np.maximum(-h2 / 0.01, 0).max(axis=(1, 2))
+            c += 2e4 * np.maximum(0.2 - np.nan_to_num(sin_j, nan=0).min(axis=(1, 2)), 0) ** 2
+            flat = np.abs(np.sin(R.ang3(pts["I"], pts["F"], pts["J"])))
+            c += 2e4 * np.maximum(0.2 - np.nan_to_num(flat, nan=0).min(axis=(1, 2)), 0) ** 2
+            t2 = {}
+            for loop in ("parallelogram_2", "foot"):
+                for k, which in enumerate(("alpha", "beta")):
+                    ck, t2[(loop, which)] = R._t2_cost(R.angle_series(pts, self.defs[loop][k]),
+                                                       R.TABLE2[(loop, which)])
+                    c += ck
+            y = pts["G"][..., 1]
+            gx = pts["G"][..., 0]
+            depth, height, duty = R.O2[1] - y.min(-1), np.ptp(y, -1), R.duty_smooth(y)
+            for k in range(3):
+                c += 0.3 * (np.minimum(((depth[:, k] - R.DEPTH[k]) / (0.1 * R.DEPTH[k])) ** 2, 2500)
+                            + np.minimum(((duty[:, k] - R.DUTY[k]) / 0.03) ** 2, 2500))
+            for arr in (height, depth):
+                c += 5 * 50.0 * (np.maximum(arr[:, 0] - arr[:, 1] + 0.002, 0)
+                                 + np.maximum(arr[:, 1] - arr[:, 2] + 0.002, 0)) / 0.01
+            for n in ("H", "J", "I", "F", "E", "D", "C", "P"):
+                c += 1e3 * np.nan_to_num(np.maximum(y.min(-1) + 0.005 - pts[n][..., 1].min(-1), 0).sum(-1), nan=1)
+            area = 0.5 * np.abs((gx * np.roll(y, -1, -1) - np.roll(gx, -1, -1) * y).sum(-1))
+            rel_area = area / (np.ptp(gx, -1) * np.ptp(y, -1) + 1e-12)
+            stance = R.events(y, dth)
+            backward = (np.where(stance, R.d_theta(gx, dth, axis=-1) > 0, False).sum(-1)
+                        / np.maximum(stance.sum(-1), 1))
+            c += (1e4 * np.maximum(self.min_area - rel_area, 0) ** 2 + 300 * np.maximum(0.9 - backward, 0) ** 2).sum(-1)
+            with bodies(self.body_list):
+                q = R.qualitative(pts, dth, lev=1)
+            c += 3 * 30.0 * q["penalty"]
+        c = np.nan_to_num(c, nan=1e9, posinf=1e9)
+        if not detail:
+            return c
+        worst = max(abs(v - t) for key, o in t2.items() for lev, (lo, hi) in o.items()
+                    for v, t in zip((lo[0], hi[0]), R.TABLE2[key][lev], strict=True))
+        return float(c[0]), {
+            "table2_worst_deg": float(worst), "depth_m": depth[0].tolist(), "duty": R.duty_exact(y)[0].tolist(),
+            "step_height_m": height[0].tolist(), "loop_area_rel": rel_area[0].tolist(),
+            "stance_backward": backward[0].tolist(),
+            "avg": {"speed_rises": bool(q["rise"][0] > 0), "speed_drops": bool(q["drop"][0] > 0),
+                    "accel_peak_last_quarter": bool(q["acc_ok"][0]),
+                    "torque_sign": bool(q["tau_sw"][0] > 0 > q["tau_st"][0]),
+                    "torque_stance_Nm": float(q["tau_st"][0])},
+        }
+
+
+def screen_one(args):
+    carrier, branch, seed, maxiter, min_area = args
+    t0 = time.time()
+    s = LowerLegScreen(carrier, branch, min_area=min_area)
+    r = differential_evolution(s.cost, [(lo, hi) for _, lo, hi in LOWER], vectorized=True, updating="deferred",
+                               seed=seed, maxiter=maxiter, popsize=20, tol=0, polish=False, init="sobol")
+    cost, d = s.cost(r.x, detail=True)
+    return dict(carrier=carrier, branch=branch, cost=cost, x=dict(zip((n for n, _, _ in LOWER), r.x.tolist(),
+                                                                       strict=True)),
+                seconds=time.time() - t0, **d)
+
+
+def _row(r):
+    a = r["avg"]
+    held = [k for k in ("speed_rises", "speed_drops", "accel_peak_last_quarter", "torque_sign") if a[k]]
+    mono = r["depth_m"][0] < r["depth_m"][1] < r["depth_m"][2]
+    return (f"| {r['carrier']} | {r['branch']:+d} | {r['cost']:.0f} | {r['table2_worst_deg']:.1f} | "
+            + " / ".join(f"{v:.3f}" for v in r["depth_m"]) + f" | {'yes' if mono else 'no'} | "
+            + " / ".join(f"{v:.3f}" for v in r["duty"]) + f" | {len(held)} of 4: {', '.join(held) or '-'} | "
+            + f"{a['torque_stance_Nm']:+.3f} | {r['loop_area_rel'][1]:.2f} | {100 * r['stance_backward'][1]:.0f} % |")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    sub = ap.add_subparsers(dest="what", required=True)
+    tw = sub.add_parser("torque-window", help="where stance must fall for a negative stance torque")
+    tw.add_argument("--yaml", default=str(R.YAML_PATH))
+    tw.add_argument("--json")
+    cd = sub.add_parser("cannon-drives", help="refit the lower leg with the cannon cord on every other body")
+    cd.add_argument("--carriers", default=",".join(CARRIERS), help="comma-separated carrier bodies")
+    cd.add_argument("--jobs", type=int, default=1)
+    cd.add_argument("--seed", type=int, default=5)
+    cd.add_argument("--maxiter", type=int, default=120)
+    cd.add_argument("--min-area", type=float, default=0.1,
+                    help="least loop area of the toe path, as a fraction of its bounding box, at every level")
+    cd.add_argument("--json")
+    args = ap.parse_args(argv)
+    if args.what == "torque-window":
+        out = torque_window(args.yaml)
+        print("crank angles in degrees; frame = the bodies Table 2's upper rows fix: " + ", ".join(FRAME_BODIES))
+        for lev, r in out["levels"].items():
+            print(f"  {lev}: frame torque < 0 for {r['frame_torque_negative_deg']}; stance {r['stance_deg']} "
+                  f"(toe lowest at {r['toe_lowest_deg']:.0f}, hock lowest at {r['hock_lowest_deg']:.0f}); "
+                  f"{100 * r['stance_in_negative_window']:.0f} % of stance in the window; stance mean torque "
+                  f"frame {r['stance_mean_frame_Nm']:+.3f}, lower leg {r['stance_mean_lower_Nm']:+.3f} N m")
+    else:
+        jobs = [(c, b, args.seed, args.maxiter, args.min_area) for c in args.carriers.split(",") for b in (1, -1)]
+        with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+            out = list(pool.map(screen_one, jobs))
+        print("| carrier of the cord's anchor | branch J | cost | Table 2 worst (deg) | depth min / avg / max (m) "
+              "| depth increases | duty | findings at avg | stance torque (N m) | loop area | stance backward |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|")
+        for r in out:
+            print(_row(r))
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
