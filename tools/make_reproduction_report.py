@@ -162,6 +162,7 @@ def main() -> None:
         fine_runs = json.loads(horseleg("summary", str(fine), "--json"))["runs"]
         qual = qualitative(sweep, runs["avg"]["name"], runs["avg"]["metrics"])
         bound = depth_bound(mech, Path(tmp) / "bound.json")
+        window = torque_window(mech, Path(tmp) / "window.json")
 
     now = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     version = horseleg("--version").strip()
@@ -309,7 +310,25 @@ def main() -> None:
             r = bound[key]
             lines.append(f"| {key}: {what} | {100 * r['worst_relative_error']:.1f} % | "
                          + " / ".join(f"{v:.3f}" for v in r["depths_m"]) + " |")
-    else:
+    if window and any("crank torque positive in swing" in ln for ln in misses):
+        lines += [
+            "",
+            "**Why the torque sign fails** (`tools/horse_leg_screens.py torque-window`). The bodies that Table 2's "
+            "3-bar, 5-bar and parallelogram-1 rows fix (" + ", ".join(window["frame_bodies"]) + ") carry most of "
+            "the mass. Their share of the crank torque, by the energy method with the file's mass model, is a "
+            "fixed curve of the crank angle θ; the lower leg's share, over a stance centred on the "
+            "toe's lowest point, is small (last column). So the sign is set by where stance falls. Crank angles in degrees:",
+            "",
+            "| L3 | frame torque < 0 for θ in | stance | stance in that window | stance mean torque, frame / lower leg "
+            "(N m) |",
+            "|---|---|---|---|---|",
+        ]
+        for lev, r in window["levels"].items():
+            span = lambda ws: ", ".join(f"{a:.0f}–{b:.0f}" for a, b in ws)  # noqa: E731
+            lines.append(f"| {lev} | {span(r['frame_torque_negative_deg'])} | {span(r['stance_deg'])} | "
+                         f"{100 * r['stance_in_negative_window']:.0f} % | {r['stance_mean_frame_Nm']:+.3f} / "
+                         f"{r['stance_mean_lower_Nm']:+.3f} |")
+    if not misses:
         lines += ["None: every target above is met."]
     out = ROOT / args.output
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -323,6 +342,16 @@ def depth_bound(mech: str, out: Path) -> dict | None:
     if Path(mech).name != "horse_leg.yaml":
         return None
     subprocess.run([sys.executable, str(ROOT / "tools" / "reconstruct_horse_leg.py"), "--depth-bound", "--yaml",
+                    str(ROOT / mech), "--json", str(out)], check=True, capture_output=True, text=True)
+    return json.loads(out.read_text())
+
+
+def torque_window(mech: str, out: Path) -> dict | None:
+    """Where the stance must fall for a negative stance torque (tools/horse_leg_screens.py), or None
+    for another mechanism."""
+    if Path(mech).name != "horse_leg.yaml":
+        return None
+    subprocess.run([sys.executable, str(ROOT / "tools" / "horse_leg_screens.py"), "torque-window", "--yaml",
                     str(ROOT / mech), "--json", str(out)], check=True, capture_output=True, text=True)
     return json.loads(out.read_text())
 
