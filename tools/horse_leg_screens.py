@@ -2,6 +2,7 @@
 
     .venv/bin/python tools/horse_leg_screens.py torque-window [--yaml FILE] [--json OUT]
     .venv/bin/python tools/horse_leg_screens.py cannon-drives [--jobs 2] [--json OUT]
+    .venv/bin/python tools/horse_leg_screens.py stage2-basins [--seeds 6]
 
 ``torque-window``: where in the crank cycle can stance fall so that the crank torque is negative in
 stance, as the paper reports? Table 2's 3-bar, 5-bar and parallelogram-1 rows fix the heavy part of
@@ -24,7 +25,13 @@ at least 0.1 of its bounding box at every level (the shipped toe has 0.56 / 0.48
 that retraces one curve has 0) and the toe moves backward, +x, over 90 % of stance. One row per
 candidate is printed.
 
-Both read the fitting script's functions (tools/reconstruct_horse_leg.py); nothing here is fitted
+``stage2-basins``: is that window, and the crank angle at which the hock is lowest, pinned by
+Table 2? The fit's stage 2 (link_AD, link_DC, |O2F| / |O2C|, link_DF against the parallelogram-1
+rows, the upper leg fixed) is rerun from several seeds on each branch pair of the dyads D and F.
+Each row gives the worst parallelogram-1 error and, at avg, the hock's lowest crank angle and the
+frame's negative-torque window.
+
+All three read the fitting script's functions (tools/reconstruct_horse_leg.py); nothing here is fitted
 into the shipped YAML.
 """
 
@@ -216,6 +223,42 @@ class LowerLegScreen:
         }
 
 
+def stage2_basin(seed, d_branch, f_branch, maxiter=60):
+    """One stage-2 fit on the given D, F branches: the lengths, the worst parallelogram-1 error, and
+    at avg the hock's lowest crank angle and the frame torque's negative window (degrees)."""
+    x0, _, defs, _, _ = R.read_yaml(R.YAML_PATH)
+    fixed = {n: x0[R.IDX[n]] for n in R.PNAMES if n not in R.STAGE2}
+    branches = dict(R.BRANCHES, D=d_branch, F=f_branch)
+    f2, full2 = R.make_objective(fixed, branches, defs, R.STAGE2, n_theta=120, n_dense=3, gait=False,
+                                 dyads=("B", "C", "D", "F"), loops=("parallelogram_1",))
+    r = differential_evolution(f2, [R.BOUNDS[R.IDX[n]] for n in R.STAGE2], vectorized=True, updating="deferred",
+                               seed=seed, maxiter=maxiter, popsize=25, tol=0, polish=False, init="sobol")
+    x = full2(r.x)[:, 0]
+    g = R.derived(x[:, None])
+    theta = np.linspace(0, 2 * np.pi, 360, endpoint=False)
+    L3 = np.array([[float(g["L3min"][0]), float(g["L3avg"][0]), float(g["L3max"][0])]])
+    with np.errstate(all="ignore"):
+        pts, _, _ = R.solve(x[:, None], theta, L3, branches)
+    worst = 0.0
+    for k, which in enumerate(("alpha", "beta")):
+        a = R.angle_series(pts, defs["parallelogram_1"][k])[0]
+        for li, lev in ((0, "min"), (2, "max")):
+            lo, hi = R.rng_deg(a[li])
+            t = R.TABLE2[("parallelogram_1", which)][lev]
+            worst = max(worst, abs(float(lo) - t[0]), abs(float(hi) - t[1]))
+    with bodies(FRAME_BODIES):
+        tau = R.energy_torque(pts, theta[1] - theta[0])[0, 1]
+    deg = np.degrees(theta)
+    return dict(seed=seed, D=d_branch, F=f_branch, cost=float(r.fun), parallelogram_1_worst_deg=worst,
+                lengths={n: float(x[R.IDX[n]]) for n in R.STAGE2},
+                hock_lowest_deg=float(deg[np.argmin(pts["F"][0, 1, :, 1])]),
+                frame_torque_negative_deg=_windows(tau < 0, deg))
+
+
+def _stage2_one(args):
+    return stage2_basin(*args)
+
+
 def screen_one(args):
     carrier, branch, seed, maxiter, min_area = args
     t0 = time.time()
@@ -252,6 +295,10 @@ def main(argv=None):
     cd.add_argument("--min-area", type=float, default=0.1,
                     help="least loop area of the toe path, as a fraction of its bounding box, at every level")
     cd.add_argument("--json")
+    s2 = sub.add_parser("stage2-basins", help="is the frame's torque window pinned by the parallelogram-1 rows?")
+    s2.add_argument("--seeds", type=int, default=6)
+    s2.add_argument("--jobs", type=int, default=1)
+    s2.add_argument("--json")
     args = ap.parse_args(argv)
     if args.what == "torque-window":
         out = torque_window(args.yaml)
@@ -261,6 +308,19 @@ def main(argv=None):
                   f"(toe lowest at {r['toe_lowest_deg']:.0f}, hock lowest at {r['hock_lowest_deg']:.0f}); "
                   f"{100 * r['stance_in_negative_window']:.0f} % of stance in the window; stance mean torque "
                   f"frame {r['stance_mean_frame_Nm']:+.3f}, lower leg {r['stance_mean_lower_Nm']:+.3f} N m")
+    elif args.what == "stage2-basins":
+        jobs = [(seed, d, f) for seed in range(args.seeds) for d in (1, -1) for f in (-1, 1)]
+        with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+            out = list(pool.map(_stage2_one, jobs))
+        print("| seed | D | F | cost | parallelogram-1 worst (deg) | " + " | ".join(R.STAGE2)
+              + " | hock lowest at avg (deg) | frame torque < 0 at avg (deg) |")
+        print("|---" * (7 + len(R.STAGE2)) + "|")
+        for r in out:
+            print(f"| {r['seed']} | {r['D']:+d} | {r['F']:+d} | {r['cost']:.2f} | "
+                  f"{r['parallelogram_1_worst_deg']:.1f} | "
+                  + " | ".join(f"{r['lengths'][n]:.3f}" for n in R.STAGE2)
+                  + f" | {r['hock_lowest_deg']:.0f} | "
+                  + ", ".join(f"{a:.0f}–{b:.0f}" for a, b in r["frame_torque_negative_deg"]) + " |")
     else:
         jobs = [(c, b, args.seed, args.maxiter, args.min_area) for c in args.carriers.split(",") for b in (1, -1)]
         with ProcessPoolExecutor(max_workers=args.jobs) as pool:
