@@ -11,7 +11,8 @@ cords (the "frame" bodies below). Their torque tau = d(T + V)/d(theta) (energy m
 own mass model) is a fixed curve of the crank angle. The lower leg (cannon, hoof, their cords) is
 light and its centre of mass bottoms out with the toe, so over a stance centred on the toe's
 lowest point it adds little. The screen prints, per L3 level, the crank-angle windows where the
-frame torque is negative, the stance window of the file's toe, and the stance means of both parts.
+frame torque is negative, the stance window of the file's toe, and the stance means of both parts;
+then the stance mean of the whole torque under other mass models (MASS_MODELS).
 
 ``cannon-drives``: what if the cord that turns the cannon (v1: C-J, from the apex of the upper
 triangle) hung from another body? For every candidate carrier (each moving body the upper rows fix,
@@ -53,6 +54,13 @@ ROOT = Path(__file__).resolve().parent.parent
 _spec = importlib.util.spec_from_file_location("reconstruct_horse_leg", ROOT / "tools" / "reconstruct_horse_leg.py")
 R = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(R)
+
+# Other mass models, to show the stance-torque sign does not hang on the shipped densities
+MASS_MODELS = {
+    "uniform": {k: 1.0 for k in R.DENSITY},
+    "thigh as light as the shank": dict(R.DENSITY, thigh=R.DENSITY["shank"]),
+    "cannon and hoof x5": dict(R.DENSITY, cannon=5 * R.DENSITY["cannon"], hoof=5 * R.DENSITY["hoof"]),
+}
 
 FRAME_BODIES = ("crank", "coupler", "hip_link", "rocker", "link_AD", "link_DC", "tibia", "link_DF", "cord_FE",
                 "cord_EC")
@@ -109,7 +117,11 @@ def torque_window(yaml_path=R.YAML_PATH, n_theta=720):
     lower = [b[0] for b in R.BODIES if b[0] not in FRAME_BODIES]
     with bodies(lower):
         tau_lower = R.energy_torque(pts, dth)[0]
-    out = {"frame_bodies": list(FRAME_BODIES), "lower_bodies": lower, "levels": {}}
+    out = {"frame_bodies": list(FRAME_BODIES), "lower_bodies": lower, "levels": {}, "mass_models": {}}
+    for name, density in MASS_MODELS.items():
+        tau = R.energy_torque(pts, dth, density)[0]
+        out["mass_models"][name] = {lev: float(tau[i][R.events(pts["G"][0, i, :, 1], dth)].mean())
+                                    for i, lev in enumerate(R.LEVELS)}
     for i, lev in enumerate(R.LEVELS):
         y = pts["G"][0, i, :, 1]
         stance = R.events(y, dth)
@@ -308,6 +320,9 @@ def main(argv=None):
                   f"(toe lowest at {r['toe_lowest_deg']:.0f}, hock lowest at {r['hock_lowest_deg']:.0f}); "
                   f"{100 * r['stance_in_negative_window']:.0f} % of stance in the window; stance mean torque "
                   f"frame {r['stance_mean_frame_Nm']:+.3f}, lower leg {r['stance_mean_lower_Nm']:+.3f} N m")
+        for name, m in out["mass_models"].items():
+            print(f"  stance mean torque with the mass model '{name}': "
+                  + ", ".join(f"{lev} {v:+.3f}" for lev, v in m.items()) + " N m")
     elif args.what == "stage2-basins":
         jobs = [(seed, d, f) for seed in range(args.seeds) for d in (1, -1) for f in (-1, 1)]
         with ProcessPoolExecutor(max_workers=args.jobs) as pool:

@@ -328,6 +328,9 @@ def main() -> None:
             lines.append(f"| {lev} | {span(r['frame_torque_negative_deg'])} | {span(r['stance_deg'])} | "
                          f"{100 * r['stance_in_negative_window']:.0f} % | {r['stance_mean_frame_Nm']:+.3f} / "
                          f"{r['stance_mean_lower_Nm']:+.3f} |")
+        lines += ["", "The stance mean of the whole torque under other mass models (N m, min / avg / max): " + "; ".join(
+            f"{name}: " + " / ".join(f"{v:+.3f}" for v in m.values()) for name, m in window["mass_models"].items()
+        ) + "."]
     if not misses:
         lines += ["None: every target above is met."]
     out = ROOT / args.output
