@@ -6,13 +6,13 @@ checked against the script's own dyad solver.
 
 from __future__ import annotations
 
-import importlib.util
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from conftest import load_tool
 
 ROOT = Path(__file__).resolve().parent.parent
 YAML = ROOT / "mechanisms" / "horse_leg.yaml"
@@ -26,10 +26,7 @@ def doc():
 
 @pytest.fixture(scope="module")
 def tool():
-    spec = importlib.util.spec_from_file_location("reconstruct_horse_leg", ROOT / "tools" / "reconstruct_horse_leg.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_tool("reconstruct_horse_leg")
 
 
 def test_header_and_schema_version(doc):

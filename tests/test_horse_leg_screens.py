@@ -4,21 +4,14 @@ solver; the screens themselves (minutes of differential evolution) are not run h
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
-
-ROOT = Path(__file__).resolve().parent.parent
+from conftest import load_tool
 
 
 @pytest.fixture(scope="module")
 def screens():
-    spec = importlib.util.spec_from_file_location("horse_leg_screens", ROOT / "tools" / "horse_leg_screens.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_tool("horse_leg_screens")
 
 
 def test_windows_of_a_periodic_mask(screens):
