@@ -101,11 +101,7 @@ def _windows(mask, theta_deg):
 def _shipped_points(yaml_path, n_theta):
     x, br, defs, _, _ = R.read_yaml(yaml_path)
     R.BRANCHES.update(br)
-    g = R.derived(x[:, None])
-    theta = np.linspace(0, 2 * np.pi, n_theta, endpoint=False)
-    L3 = np.array([[float(g["L3min"][0]), float(g["L3avg"][0]), float(g["L3max"][0])]])
-    pts, _, _ = R.solve(x[:, None], theta, L3, R.BRANCHES)
-    return x, defs, theta, L3, pts
+    return (x, defs) + R.level_points(x, n_theta)
 
 
 def torque_window(yaml_path=R.YAML_PATH, n_theta=720):
@@ -148,6 +144,8 @@ CARRIERS = {"crank": ("O1", "A"), "coupler": ("A", "B"), "hip_link": ("B", "C"),
 LOWER = [("pu", -1.5, 1.5), ("pv", -1.5, 1.5), ("FJ", 0.03, 0.3), ("PJ", 0.03, 0.6), ("iu", -1.5, 1.5),
          ("iv", -0.6, 0.6), ("gu", -0.3, 0.3), ("gv", -0.3, 0.3)]
 N_SCREEN = 120  # crank angles per cycle in the screen
+# the fit's gait terms, weighted in the paper's priority order (depth and duty last)
+GAIT_WEIGHTS = dict(depth=0.3, duty=0.3, height=5.0, dip=1.0)
 
 
 class LowerLegScreen:
@@ -183,7 +181,7 @@ class LowerLegScreen:
         return pts, h2, sin_j
 
     def cost(self, Z, detail=False):
-        Z = np.atleast_2d(np.asarray(Z, float).T).T if np.ndim(Z) == 1 else np.asarray(Z, float)
+        Z = np.asarray(Z, float)
         if Z.ndim == 1:
             Z = Z[:, None]
         dth = self.dth
@@ -199,17 +197,8 @@ class LowerLegScreen:
                     ck, t2[(loop, which)] = R._t2_cost(R.angle_series(pts, self.defs[loop][k]),
                                                        R.TABLE2[(loop, which)])
                     c += ck
-            y = pts["G"][..., 1]
+            y, depth, height, _ = R.gait_cost(c, pts, GAIT_WEIGHTS, dip_points=R.DIP_POINTS + ("P",))
             gx = pts["G"][..., 0]
-            depth, height, duty = R.O2[1] - y.min(-1), np.ptp(y, -1), R.duty_smooth(y)
-            for k in range(3):
-                c += 0.3 * (np.minimum(((depth[:, k] - R.DEPTH[k]) / (0.1 * R.DEPTH[k])) ** 2, 2500)
-                            + np.minimum(((duty[:, k] - R.DUTY[k]) / 0.03) ** 2, 2500))
-            for arr in (height, depth):
-                c += 5 * 50.0 * (np.maximum(arr[:, 0] - arr[:, 1] + 0.002, 0)
-                                 + np.maximum(arr[:, 1] - arr[:, 2] + 0.002, 0)) / 0.01
-            for n in ("H", "J", "I", "F", "E", "D", "C", "P"):
-                c += 1e3 * np.nan_to_num(np.maximum(y.min(-1) + 0.005 - pts[n][..., 1].min(-1), 0).sum(-1), nan=1)
             area = 0.5 * np.abs((gx * np.roll(y, -1, -1) - np.roll(gx, -1, -1) * y).sum(-1))
             rel_area = area / (np.ptp(gx, -1) * np.ptp(y, -1) + 1e-12)
             stance = R.events(y, dth)
@@ -246,11 +235,7 @@ def stage2_basin(seed, d_branch, f_branch, maxiter=60):
     r = differential_evolution(f2, [R.BOUNDS[R.IDX[n]] for n in R.STAGE2], vectorized=True, updating="deferred",
                                seed=seed, maxiter=maxiter, popsize=25, tol=0, polish=False, init="sobol")
     x = full2(r.x)[:, 0]
-    g = R.derived(x[:, None])
-    theta = np.linspace(0, 2 * np.pi, 360, endpoint=False)
-    L3 = np.array([[float(g["L3min"][0]), float(g["L3avg"][0]), float(g["L3max"][0])]])
-    with np.errstate(all="ignore"):
-        pts, _, _ = R.solve(x[:, None], theta, L3, branches)
+    theta, _, pts = R.level_points(x, 360, branches)
     worst = 0.0
     for k, which in enumerate(("alpha", "beta")):
         a = R.angle_series(pts, defs["parallelogram_1"][k])[0]

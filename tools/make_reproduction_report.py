@@ -161,8 +161,9 @@ def main() -> None:
         horseleg("sweep", mech, "--l3", f"{levels['min'] * k:.9g}:{levels['max'] * k:.9g}:7", "-o", str(fine))
         fine_runs = json.loads(horseleg("summary", str(fine), "--json"))["runs"]
         qual = qualitative(sweep, runs["avg"]["name"], runs["avg"]["metrics"])
-        bound = depth_bound(mech, Path(tmp) / "bound.json")
-        window = torque_window(mech, Path(tmp) / "window.json")
+        # the depth bound, and where stance must fall for the torque sign
+        bound = horse_leg_tool(mech, Path(tmp) / "bound.json", "reconstruct_horse_leg.py", "--depth-bound")
+        window = horse_leg_tool(mech, Path(tmp) / "window.json", "horse_leg_screens.py", "torque-window")
 
     now = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     version = horseleg("--version").strip()
@@ -323,8 +324,8 @@ def main() -> None:
             "(N m) |",
             "|---|---|---|---|---|",
         ]
+        span = lambda ws: ", ".join(f"{a:.0f}–{b:.0f}" for a, b in ws)  # noqa: E731
         for lev, r in window["levels"].items():
-            span = lambda ws: ", ".join(f"{a:.0f}–{b:.0f}" for a, b in ws)  # noqa: E731
             lines.append(f"| {lev} | {span(r['frame_torque_negative_deg'])} | {span(r['stance_deg'])} | "
                          f"{100 * r['stance_in_negative_window']:.0f} % | {r['stance_mean_frame_Nm']:+.3f} / "
                          f"{r['stance_mean_lower_Nm']:+.3f} |")
@@ -339,23 +340,13 @@ def main() -> None:
     print(f"wrote {out} ({len(misses)} misses)")
 
 
-def depth_bound(mech: str, out: Path) -> dict | None:
-    """The reconstruction script's depth bound for the shipped horse-leg topology, or None for
-    another mechanism (the bound reads the file as that topology)."""
+def horse_leg_tool(mech: str, out: Path, script: str, *args: str) -> dict | None:
+    """The JSON a horse-leg script of tools/ writes for this file, or None for another mechanism
+    (those scripts read the file as the horse-leg topology)."""
     if Path(mech).name != "horse_leg.yaml":
         return None
-    subprocess.run([sys.executable, str(ROOT / "tools" / "reconstruct_horse_leg.py"), "--depth-bound", "--yaml",
-                    str(ROOT / mech), "--json", str(out)], check=True, capture_output=True, text=True)
-    return json.loads(out.read_text())
-
-
-def torque_window(mech: str, out: Path) -> dict | None:
-    """Where the stance must fall for a negative stance torque (tools/horse_leg_screens.py), or None
-    for another mechanism."""
-    if Path(mech).name != "horse_leg.yaml":
-        return None
-    subprocess.run([sys.executable, str(ROOT / "tools" / "horse_leg_screens.py"), "torque-window", "--yaml",
-                    str(ROOT / mech), "--json", str(out)], check=True, capture_output=True, text=True)
+    subprocess.run([sys.executable, str(ROOT / "tools" / script), *args, "--yaml", str(ROOT / mech), "--json",
+                    str(out)], check=True, capture_output=True, text=True)
     return json.loads(out.read_text())
 
 

@@ -421,24 +421,7 @@ def evaluate(x, branches, defs, n_theta=240, n_dense=6, detail=False, gait=True,
     cost += W["t2"] * t2
     if not gait and not detail:
         return np.nan_to_num(cost, nan=1e9, posinf=1e9)
-    # gait at the three levels
-    y = pts["G"][..., 1][:, :3]  # (S, 3, N)
-    depth = O2[1] - y.min(-1)
-    height = y.max(-1) - y.min(-1)
-    duty_s = duty_smooth(y)
-    for k in range(3):
-        e_d = np.nan_to_num((depth[:, k] - DEPTH[k]) / (0.1 * DEPTH[k]), nan=50.0)
-        e_f = np.nan_to_num((duty_s[:, k] - DUTY[k]) / 0.03, nan=50.0)
-        cost += W["depth"] * np.minimum(e_d**2, 2500) + W["duty"] * np.minimum(e_f**2, 2500)
-    # monotone step height / depth (a qualitative finding: strictly increasing, by >= 2 mm a step)
-    for arr in (height, depth):
-        cost += W["height"] * 50.0 * (np.maximum(arr[:, 0] - arr[:, 1] + 0.002, 0)
-                                      + np.maximum(arr[:, 1] - arr[:, 2] + 0.002, 0)) / 0.01
-    # other joints must not dip below the toe at the stance instant
-    ylow = y.min(-1)
-    for n in ("H", "J", "I", "F", "E", "D", "C"):
-        dip = np.maximum(ylow + 0.005 - pts[n][..., 1][:, :3].min(-1), 0).sum(-1)
-        cost += W["dip"] * 1e3 * np.nan_to_num(dip, nan=1.0)
+    y, depth, height, duty_s = gait_cost(cost, pts, W)
     # a leg, not a tangle: the cannon hangs below the hock (J under F) and the toe below the fetlock
     # (G under J) at every crank angle and level
     hang = (np.maximum(pts["J"][..., 1] - pts["F"][..., 1] + 0.02, 0).max(axis=(1, 2))
@@ -452,6 +435,33 @@ def evaluate(x, branches, defs, n_theta=240, n_dense=6, detail=False, gait=True,
         return cost
     return cost, dict(chosen=chosen, pts=pts, theta=theta, L3=L3, depth=depth, height=height, duty_s=duty_s,
                       duty=duty_exact(y), t2=t2_out, margin=mg, qual=qual, g=g)
+
+
+DIP_POINTS = ("H", "J", "I", "F", "E", "D", "C")
+
+
+def gait_cost(cost, pts, w, dip_points=DIP_POINTS):
+    """Add the gait terms of the full cost at the three levels to ``cost`` (S,), in place, with the
+    weights w["depth"], w["duty"], w["height"] (monotonicity) and w["dip"]; return the toe heights
+    y (S, 3, N), depth, step height and smoothed duty factor (S, 3)."""
+    y = pts["G"][..., 1][:, :3]  # (S, 3, N)
+    depth = O2[1] - y.min(-1)
+    height = y.max(-1) - y.min(-1)
+    duty_s = duty_smooth(y)
+    for k in range(3):
+        e_d = np.nan_to_num((depth[:, k] - DEPTH[k]) / (0.1 * DEPTH[k]), nan=50.0)
+        e_f = np.nan_to_num((duty_s[:, k] - DUTY[k]) / 0.03, nan=50.0)
+        cost += w["depth"] * np.minimum(e_d**2, 2500) + w["duty"] * np.minimum(e_f**2, 2500)
+    # monotone step height / depth (a qualitative finding: strictly increasing, by >= 2 mm a step)
+    for arr in (height, depth):
+        cost += w["height"] * 50.0 * (np.maximum(arr[:, 0] - arr[:, 1] + 0.002, 0)
+                                      + np.maximum(arr[:, 1] - arr[:, 2] + 0.002, 0)) / 0.01
+    # other joints must not dip below the toe at the stance instant
+    ylow = y.min(-1)
+    for n in dip_points:
+        dip = np.maximum(ylow + 0.005 - pts[n][..., 1][:, :3].min(-1), 0).sum(-1)
+        cost += w["dip"] * 1e3 * np.nan_to_num(dip, nan=1.0)
+    return y, depth, height, duty_s
 
 
 def _t2_cost(a, targets):
@@ -725,6 +735,18 @@ def report(x, defs, n_theta=N_REPORT, n_dense=41):
     return out
 
 
+def level_points(x, n_theta, branches=None):
+    """Every point at the min, avg and max L3 levels over one crank turn of n_theta angles, for one
+    parameter vector: (theta (N,), L3 (1, 3), points name -> (1, 3, N, 2))."""
+    X = np.asarray(x, float)[:, None]
+    g = derived(X)
+    theta = np.linspace(0, 2 * np.pi, n_theta, endpoint=False)
+    L3 = np.array([[float(g["L3min"][0]), float(g["L3avg"][0]), float(g["L3max"][0])]])
+    with np.errstate(all="ignore"):
+        pts, _, _ = solve(X, theta, L3, BRANCHES if branches is None else branches)
+    return theta, L3, pts
+
+
 DEPTH_BOUND_MAX_LENGTH = 0.5  # m: every lower-leg vector in the bound is at most this long (the model is ~0.3 m)
 
 
@@ -751,9 +773,7 @@ def depth_bound(x, n_theta=360, n_samples=40000, seed=0):
     one member of the relaxed family, so its own error can never be below the relaxed bound (a
     test holds the script to that)."""
     g = derived(np.asarray(x, float)[:, None])
-    theta = np.linspace(0, 2 * np.pi, n_theta, endpoint=False)
-    L3 = np.array([[float(g["L3min"][0]), float(g["L3avg"][0]), float(g["L3max"][0])]])
-    pts, _, _ = solve(np.asarray(x, float)[:, None], theta, L3, BRANCHES)
+    theta, L3, pts = level_points(x, n_theta)
     pt = ang(pts["F"] - O2)[0]  # (3 levels, N) tibia O2->F
     pc = ang(pts["J"] - pts["F"])[0]  # cannon F->J
     target = np.array(DEPTH)
