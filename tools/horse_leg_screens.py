@@ -66,6 +66,88 @@ FRAME_BODIES = ("crank", "coupler", "hip_link", "rocker", "link_AD", "link_DC", 
                 "cord_EC")
 
 
+# ------------------------------------------------------------ the cost the screens score candidates by
+# The cost of the fitting script that first wrote mechanisms/horse_leg.yaml (before `horseleg fit`
+# took that job, docs/horse_leg_model.md section 4), kept here because these screens are measured
+# by it: squared residuals in units of their tolerance (5 deg for a Table 2 range end, weighted x4,
+# with a steep extra penalty beyond 4.5 deg; 10 % for a depth; 0.03 for a smoothed duty factor),
+# plus penalties for a dyad that does not close or comes within ~11.5 deg of flat, depth or step
+# height not increasing with L3, and a joint below the toe's lowest point.
+DIP_POINTS = ("H", "J", "I", "F", "E", "D", "C")
+FRAME_PARAMS = ["AD", "CD", "tib_ratio", "DF"]  # what the 5R loop and the tibia drive add to the upper leg
+
+
+def table2_cost(a, targets):
+    """Cost of an angle series (S, L, N) against {level: (lo, hi)}; returns (cost (S,), ranges)."""
+    lv = {"min": 0, "avg": 1, "max": 2}
+    c = 0.0
+    out = {}
+    for lev, (tlo, thi) in targets.items():
+        lo, hi = R.rng_deg(a[:, lv[lev]])
+        out[lev] = (lo, hi)
+        for val, tgt in ((lo, tlo), (hi, thi)):
+            e = np.nan_to_num((val - tgt) / 5.0, nan=20.0)
+            e = np.minimum(np.abs(e), 20.0)
+            c = c + 4.0 * e**2 + 50.0 * np.maximum(e - 0.9, 0) ** 2
+    return c, out
+
+
+def gait_cost(cost, pts, w, dip_points=DIP_POINTS):
+    """Add the gait terms at the three levels to ``cost`` (S,), in place, with the weights w["depth"],
+    w["duty"], w["height"] (monotonicity) and w["dip"]; return the toe heights y (S, 3, N), depth,
+    step height and smoothed duty factor (S, 3)."""
+    y = pts["G"][..., 1][:, :3]  # (S, 3, N)
+    depth = R.O2[1] - y.min(-1)
+    height = y.max(-1) - y.min(-1)
+    duty_s = R.duty_smooth(y)
+    for k in range(3):
+        e_d = np.nan_to_num((depth[:, k] - R.DEPTH[k]) / (0.1 * R.DEPTH[k]), nan=50.0)
+        e_f = np.nan_to_num((duty_s[:, k] - R.DUTY[k]) / 0.03, nan=50.0)
+        cost += w["depth"] * np.minimum(e_d**2, 2500) + w["duty"] * np.minimum(e_f**2, 2500)
+    # monotone step height / depth (strictly increasing, by >= 2 mm a step)
+    for arr in (height, depth):
+        cost += w["height"] * 50.0 * (np.maximum(arr[:, 0] - arr[:, 1] + 0.002, 0)
+                                      + np.maximum(arr[:, 1] - arr[:, 2] + 0.002, 0)) / 0.01
+    # other joints must not dip below the toe's lowest point
+    ylow = y.min(-1)
+    for n in dip_points:
+        dip = np.maximum(ylow + 0.005 - pts[n][..., 1][:, :3].min(-1), 0).sum(-1)
+        cost += w["dip"] * 1e3 * np.nan_to_num(dip, nan=1.0)
+    return y, depth, height, duty_s
+
+
+def l3_grid(g, n_dense):
+    """(S, L) L3 values: min, avg, max, then n_dense interior points for the feasibility check."""
+    lo, hi, av = g["L3min"], g["L3max"], g["L3avg"]
+    cols = [lo, av, hi] + [lo + (k + 0.5) / n_dense * (hi - lo) for k in range(n_dense)]
+    return np.stack(cols, axis=-1)
+
+
+def frame_cost(X, branches, defs, n_theta=120, n_dense=3):
+    """The fitting script's stage-2 cost per parameter vector (columns of X): the dyads B, C, D, F
+    close and stay off flat at min, avg, max and n_dense L3 values between, parallelogram 1 stays off
+    flat, and the 3-bar, 5-bar and parallelogram-1 rows of Table 2."""
+    g = R.derived(X)
+    theta = np.linspace(0, 2 * np.pi, n_theta, endpoint=False)
+    with np.errstate(all="ignore"):
+        pts, margins, h2s = R.solve(X, theta, l3_grid(g, n_dense), branches)
+    dyads = ("B", "C", "D", "F")
+    margin = np.minimum.reduce([margins[k] for k in dyads])
+    h2min = np.minimum.reduce([h2s[k] for k in dyads])
+    scale = (X[R.IDX["O2C"]] + X[R.IDX["AB"]])[:, None, None]
+    cost = 1e4 * np.maximum(-h2min / scale**2, 0).max(axis=(1, 2))
+    cost += 2e4 * np.maximum(0.2 - np.nan_to_num(margin, nan=0.0).min(axis=(1, 2)), 0) ** 2
+    flat = np.abs(np.sin(R.ang3(pts["C"], np.broadcast_to(R.O2, pts["C"].shape), pts["F"]))).min(axis=(1, 2))
+    cost += 2e4 * np.maximum(0.2 - np.nan_to_num(flat, nan=0.0), 0) ** 2
+    pts3 = {k: v[:, :3] for k, v in pts.items()}
+    rows = {("three_bar", "beta"): ("O2", "B"), ("five_bar", "beta"): ("O2", "C"),
+            ("parallelogram_1", "alpha"): defs["parallelogram_1"][0],
+            ("parallelogram_1", "beta"): defs["parallelogram_1"][1]}
+    for key, spec in rows.items():
+        cost = cost + table2_cost(R.angle_series(pts3, spec), R.TABLE2[key])[0]
+    return np.nan_to_num(cost, nan=1e9, posinf=1e9)
+
+
 @contextlib.contextmanager
 def bodies(names_or_list):
     """Temporarily set the fitting script's body list, which its energy_torque reads (a subset of
@@ -194,10 +276,10 @@ class LowerLegScreen:
             t2 = {}
             for loop in ("parallelogram_2", "foot"):
                 for k, which in enumerate(("alpha", "beta")):
-                    ck, t2[(loop, which)] = R._t2_cost(R.angle_series(pts, self.defs[loop][k]),
+                    ck, t2[(loop, which)] = table2_cost(R.angle_series(pts, self.defs[loop][k]),
                                                        R.TABLE2[(loop, which)])
                     c += ck
-            y, depth, height, _ = R.gait_cost(c, pts, GAIT_WEIGHTS, dip_points=R.DIP_POINTS + ("P",))
+            y, depth, height, _ = gait_cost(c, pts, GAIT_WEIGHTS, dip_points=DIP_POINTS + ("P",))
             gx = pts["G"][..., 0]
             area = 0.5 * np.abs((gx * np.roll(y, -1, -1) - np.roll(gx, -1, -1) * y).sum(-1))
             rel_area = area / (np.ptp(gx, -1) * np.ptp(y, -1) + 1e-12)
@@ -228,13 +310,18 @@ def stage2_basin(seed, d_branch, f_branch, maxiter=60):
     """One stage-2 fit on the given D, F branches: the lengths, the worst parallelogram-1 error, and
     at avg the hock's lowest crank angle and the frame torque's negative window (degrees)."""
     x0, _, defs, _, _ = R.read_yaml(R.YAML_PATH)
-    fixed = {n: x0[R.IDX[n]] for n in R.PNAMES if n not in R.STAGE2}
     branches = dict(R.BRANCHES, D=d_branch, F=f_branch)
-    f2, full2 = R.make_objective(fixed, branches, defs, R.STAGE2, n_theta=120, n_dense=3, gait=False,
-                                 dyads=("B", "C", "D", "F"), loops=("parallelogram_1",))
-    r = differential_evolution(f2, [R.BOUNDS[R.IDX[n]] for n in R.STAGE2], vectorized=True, updating="deferred",
+    free = [R.IDX[n] for n in FRAME_PARAMS]
+
+    def full(Z):
+        X = np.repeat(x0[:, None], Z.shape[1], axis=1)
+        X[free] = Z
+        return X
+
+    r = differential_evolution(lambda Z: frame_cost(full(np.atleast_2d(Z.T).T), branches, defs),
+                               [R.BOUNDS[i] for i in free], vectorized=True, updating="deferred",
                                seed=seed, maxiter=maxiter, popsize=25, tol=0, polish=False, init="sobol")
-    x = full2(r.x)[:, 0]
+    x = full(r.x[:, None])[:, 0]
     theta, _, pts = R.level_points(x, 360, branches)
     worst = 0.0
     for k, which in enumerate(("alpha", "beta")):
@@ -247,7 +334,7 @@ def stage2_basin(seed, d_branch, f_branch, maxiter=60):
         tau = R.energy_torque(pts, theta[1] - theta[0])[0, 1]
     deg = np.degrees(theta)
     return dict(seed=seed, D=d_branch, F=f_branch, cost=float(r.fun), parallelogram_1_worst_deg=worst,
-                lengths={n: float(x[R.IDX[n]]) for n in R.STAGE2},
+                lengths={n: float(x[R.IDX[n]]) for n in FRAME_PARAMS},
                 hock_lowest_deg=float(deg[np.argmin(pts["F"][0, 1, :, 1])]),
                 frame_torque_negative_deg=_windows(tau < 0, deg))
 
@@ -312,13 +399,13 @@ def main(argv=None):
         jobs = [(seed, d, f) for seed in range(args.seeds) for d in (1, -1) for f in (-1, 1)]
         with ProcessPoolExecutor(max_workers=args.jobs) as pool:
             out = list(pool.map(_stage2_one, jobs))
-        print("| seed | D | F | cost | parallelogram-1 worst (deg) | " + " | ".join(R.STAGE2)
+        print("| seed | D | F | cost | parallelogram-1 worst (deg) | " + " | ".join(FRAME_PARAMS)
               + " | hock lowest at avg (deg) | frame torque < 0 at avg (deg) |")
-        print("|---" * (7 + len(R.STAGE2)) + "|")
+        print("|---" * (7 + len(FRAME_PARAMS)) + "|")
         for r in out:
             print(f"| {r['seed']} | {r['D']:+d} | {r['F']:+d} | {r['cost']:.2f} | "
                   f"{r['parallelogram_1_worst_deg']:.1f} | "
-                  + " | ".join(f"{r['lengths'][n]:.3f}" for n in R.STAGE2)
+                  + " | ".join(f"{r['lengths'][n]:.3f}" for n in FRAME_PARAMS)
                   + f" | {r['hock_lowest_deg']:.0f} | "
                   + ", ".join(f"{a:.0f}–{b:.0f}" for a, b in r["frame_torque_negative_deg"]) + " |")
     else:

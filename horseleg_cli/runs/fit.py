@@ -282,18 +282,18 @@ class Objective:
         for k, template in enumerate(self.requests):
             request = dataclasses.replace(template, overrides=(*overrides, *template.overrides))
             key = repr(template.overrides)
-            if key not in parsed:  # the parsed file, copied, per distinct set of overrides
-                try:
-                    parsed[key] = validate_data(copy.deepcopy(self.data), self.smap, self.text, self.file,
-                                                request.overrides)
+            if key not in parsed:  # the parsed file, copied, and its model, per distinct set of overrides
+                try:  # (the runs at the driver levels share one model and its LU plan, as a sweep group does)
+                    parsed[key] = compile_model(validate_data(copy.deepcopy(self.data), self.smap, self.text,
+                                                              self.file, request.overrides))
                 except HorselegError as exc:
                     parsed[key] = exc
-            loaded = parsed[key]
-            if isinstance(loaded, HorselegError):
-                runs.append(RunData.from_record(_error(request, loaded)))
+            model = parsed[key]
+            if isinstance(model, HorselegError):
+                runs.append(RunData.from_record(_error(request, model)))
                 continue
             try:
-                outcome = execute(request, loaded=loaded)
+                outcome = execute(request, model=model)
             except HorselegError as exc:
                 runs.append(RunData.from_record(_error(request, exc)))
                 continue
