@@ -1,11 +1,23 @@
 # yaml-language-server: $schema=../horseleg.schema.json
+# Fitted by `horseleg fit` (horseleg 0.1.0, 2026-12-16): the fitted numbers below were written by it.
+#   command: horseleg fit mechanisms/horse_leg.yaml --targets mechanisms/targets/horse_leg.targets.yaml -o mechanisms/horse_leg.yaml --force --json
+#   seed 0; cost 277.674 (sum of weight * r^2); 20 of 29 targets hold; 45 evaluations
+#   fitted: bodies.crank.length, bodies.coupler.length, drivers.L3.levels.min,
+#   drivers.L3.levels.max, bodies.rocker.length, bodies.hip_link.length, drivers.L3.levels.avg,
+#   bodies.link_AD.length, bodies.link_DC.length, bodies.tibia.lengths.0, bodies.link_DF.length,
+#   bodies.tibia.lengths.1, bodies.tibia.lengths.2, bodies.cannon.length, bodies.cord_CJ.length,
+#   bodies.hoof.lengths.1, bodies.hoof.lengths.2, bodies.cord_FE.length, bodies.cord_EC.length,
+#   bodies.hoof.lengths.0, bodies.cord_HI.length
 #
-# The horse hind-limb linkage of the paper (seed/000, Figs. 1-2c, Tables 1-2), RECONSTRUCTED.
-# The paper publishes no link lengths: every number below was fitted by
-#   .venv/bin/python tools/reconstruct_horse_leg.py      (writes this file; --check re-scores it)
-# to the paper's Table 2 angle ranges, duty factors and depths. docs/horse_leg_model.md gives the
-# topology, the assumptions and every target beside what this geometry achieves (misses included).
-# Do not hand-edit the numbers: rerun the script.
+# The horse hind-limb linkage of the paper (seed/000, Figs. 1-2c, Tables 1-2), RECONSTRUCTED
+# with the paper's Table 2 first. The paper publishes no link lengths: every number below was fitted
+# to Table 2's angle ranges, then the paper's findings, then its duty factors and depths, by
+#   horseleg fit mechanisms/horse_leg.yaml --targets mechanisms/targets/horse_leg.targets.yaml -o X.yaml
+# (the shipped numbers are that fit's fixed point: X.yaml comes back with them). The design it
+# started from came out of a global search over this topology (docs/horse_leg_model.md, section 4).
+# docs/horse_leg_model.md gives the topology, the assumptions and every target beside what this
+# geometry achieves, misses included. mechanisms/horse_leg_gait.yaml is the other reconstruction:
+# shaped and walking like a leg, at the cost of Table 2. Do not hand-edit the numbers: refit.
 #
 # Units: metres, degrees, kilograms.
 # Topology: 14 moving bodies + ground, 20 pairwise pins (a pin joining k bodies counts k - 1):
@@ -39,34 +51,34 @@ units: {length: m, angle: deg, mass: kg}
 points:  # reference pose: crank angle 0, L3 = avg
   O1: [0, 0]  # crank axle (ground)
   O2: [-0.12, -0.15]  # second ground pivot (paper: (-0.12, -0.15) m)
-  A: [0.0248917865769, 0]  # crank pin
-  B: [-0.131457511614, -0.0449191068451]  # coupler end; L3 = |B - O2|
-  C: [-0.0220351362228, -0.0820887423669]  # apex of the upper triangle B-C-O2; parallelogram-1 vertex
-  D: [0.124280555283, -0.145122936567]  # 5R-loop pin (link_AD, link_DC, link_DF)
-  E: [0.117633006102, -0.149857125273]  # parallelogram-1 vertex opposite O2
-  F: [0.0196681423252, -0.217768382906]  # tibia end, shared vertex of both parallelograms
-  I: [-0.186334106905, -0.108902511064]  # parallelogram-2 vertex on the tibia
-  J: [0.118776036917, -0.155095778383]  # cannon end, hoof vertex
-  H: [-0.0872262123135, -0.0462299065405]  # hoof vertex (parallelogram 2)
-  G: [0.045956589286, -0.261548913173]  # toe (end effector)
+  A: [0.02489193080942905, 0]  # crank pin
+  B: [-0.13145759338976196, -0.04491911673619089]  # coupler end; L3 = |B - O2|
+  C: [-0.02203394169010115, -0.0820865372735521]  # apex of the upper triangle B-C-O2; parallelogram-1 vertex
+  D: [0.1179751501284596, -0.14354373416502492]  # 5R-loop pin (link_AD, link_DC, link_DF)
+  E: [0.11372194595543642, -0.15001453108700746]  # parallelogram-1 vertex opposite O2
+  F: [0.015755887645533415, -0.217927993813452]  # tibia end, shared vertex of both parallelograms
+  I: [-0.19766925680421116, -0.11113659231021414]  # parallelogram-2 vertex on the tibia
+  J: [0.11304276310990645, -0.15420025166742612]  # cannon end, hoof vertex
+  H: [-0.10038238133983736, -0.04740885016417774]  # hoof vertex (parallelogram 2)
+  G: [0.035640012907824356, -0.25235523247320557]  # toe (end effector)
 
 ground: [O1, O2]
 
 bodies:
-  crank: {type: bar, points: [O1, A], length: 0.0248917865769, density: 0.5}  # drive
-  coupler: {type: bar, points: [A, B], length: 0.162673996707, density: 0.5}  # drive
-  hip_link: {type: bar, points: [B, C], length: 0.115563134438, density: 1.5}  # thigh
-  rocker: {type: bar, points: [O2, C], length: 0.11920173425, density: 1.5}  # thigh
-  link_AD: {type: bar, points: [A, D], length: 0.175894269556, density: 1.5}  # thigh
-  link_DC: {type: bar, points: [D, C], length: 0.159316010555, density: 1.5}  # thigh
-  tibia: {type: triangle, points: [O2, F, I], lengths: [0.155240921481, 0.232999366394, 0.0780334372932], density: 0.45}  # shank; sides O2F, FI, IO2
-  link_DF: {type: bar, points: [D, F], length: 0.127362152222, density: 0.45}  # shank
-  cord_FE: {type: bar, points: [F, E], length: 0.11920173425, density: 0.05}  # tendon
-  cord_EC: {type: bar, points: [E, C], length: 0.155240921481, density: 0.05}  # tendon
-  cannon: {type: bar, points: [F, J], length: 0.117261375261, density: 0.2}  # cannon
-  cord_CJ: {type: bar, points: [C, J], length: 0.158612148932, density: 0.05}  # tendon
-  hoof: {type: triangle, points: [J, H, G], lengths: [0.232999366394, 0.253179646218, 0.128976516699], density: 0.3}  # hoof; sides JH, HG, GJ
-  cord_HI: {type: bar, points: [H, I], length: 0.117261375261, density: 0.05}  # tendon
+  crank: {type: bar, points: [O1, A], length: 0.02489193080942905, density: 0.5} # drive
+  coupler: {type: bar, points: [A, B], length: 0.1626742166591629, density: 0.5} # drive
+  hip_link: {type: bar, points: [B, C], length: 0.11556363052747189, density: 1.5} # thigh
+  rocker: {type: bar, points: [O2, C], length: 0.11920397225040155, density: 1.5} # thigh
+  link_AD: {type: bar, points: [A, D], length: 0.17108269736251203, density: 1.5} # thigh
+  link_DC: {type: bar, points: [D, C], length: 0.15290367177283132, density: 1.5} # thigh
+  tibia: {type: triangle, points: [O2, F, I], lengths: [0.15180208619761, 0.23865182948894414, 0.08684974329139529], density: 0.45} # shank; sides O2F, FI, IO2
+  link_DF: {type: bar, points: [D, F], length: 0.12641912713666248, density: 0.45} # shank
+  cord_FE: {type: bar, points: [F, E], length: 0.11920397225040155, density: 0.05} # tendon
+  cord_EC: {type: bar, points: [E, C], length: 0.15180208619761, density: 0.05} # tendon
+  cannon: {type: bar, points: [F, J], length: 0.11630116618783137, density: 0.2} # cannon
+  cord_CJ: {type: bar, points: [C, J], length: 0.1531212068372889, density: 0.05} # tendon
+  hoof: {type: triangle, points: [J, H, G], lengths: [0.23865182948894414, 0.24597786761906962, 0.12500234396133822], density: 0.3} # hoof; sides JH, HG, GJ
+  cord_HI: {type: bar, points: [H, I], length: 0.11630116618783137, density: 0.05} # tendon
 
 joints:  # a revolute joint's point is its name
   O1: {type: revolute, bodies: [ground, crank]}
@@ -91,7 +103,7 @@ drivers:
   L3:  # the paper's relative distance driver between B and the ground pivot O2
     type: distance
     points: [B, O2]
-    levels: {min: 0.0951582761734, avg: 0.105703683373, max: 0.165460990836}
+    levels: {min: 0.09515557421752315, avg: 0.10570368240410206, max: 0.16546168425377286}
     level: avg
     # min and max are fitted to the 3-bar rocker ranges of Table 2 (beta_1 = [O2, B]: 94-124 deg at
     # min, 96-114 deg at max). avg is NOT the midpoint: it is a fitted fraction 0.150 of the way
@@ -119,49 +131,45 @@ analysis:  # the paper's Table 1; `--analysis dynamic` runs the paper's Baumgart
 gait:
   ground_tolerance: "2%"  # stance: toe y <= min y + 2 % of the step height, the same rule for every run
 
-# Fit summary (tools/reconstruct_horse_leg.py; target in brackets):
-#   min: duty 0.066 [0.1782], depth below O2 0.117 m [0.073], step height 0.0426 m
-#   avg: duty 0.067 [0.227], depth below O2 0.115 m [0.1924], step height 0.0439 m
-#   max: duty 0.088 [0.3267], depth below O2 0.096 m [0.281], step height 0.0473 m
-# Depth increases with L3: False; step height increases with L3: True.
-# Toe is the lowest joint: False (joint F reaches 0.057 m below the toe's lowest point).
-# These misses are explained in docs/horse_leg_model.md.
+# What this geometry gives beside the paper is the expect: block below (the paper's numbers as
+# comments) and docs/horse_leg_model.md: Table 2 within 5 deg everywhere, the duty factors and
+# depths far off, and the hock F dipping below the toe's lowest point.
 
 # Expectations: a REGRESSION pin of this reconstruction's figures as they are now, checked by
 # `horseleg check mechanisms/horse_leg.yaml` (and by `make test`). They are not the paper's figures:
-# the paper's numbers stand beside each one as a comment, and several are far off (see the fit
-# summary above and docs/horse_leg_model.md). The values were taken from this file's runs (dt 1 ms,
-# metrics over the last crank period of t = 4 s) and agree with the fitting script's own dyad solver
-# (tools/reconstruct_horse_leg.py --check) to 1e-4 deg and 1e-6; the tolerances (duty 0.0005, depth
+# the paper's numbers stand beside each one as a comment, and several are far off (see the note
+# above and docs/horse_leg_model.md). The values were taken from this file's runs (dt 1 ms,
+# metrics over the last crank period of t = 4 s) and agree with the closed-form dyad solver of
+# tools/reconstruct_horse_leg.py to 1e-4 deg and 1e-6; the tolerances (duty 0.0005, depth
 # 0.5 mm, angles 0.1 deg) are far above that and well below any change of geometry worth noticing
-# (the L3 levels differ by 0.0015 in duty factor and 2 mm in depth). This block is kept as written
-# when the fitting script rewrites the file: after a refit, update the pins (and say why).
+# (the L3 levels differ by 0.0015 in duty factor and 2 mm in depth). `horseleg fit` keeps this
+# block as written when it rewrites the file: after a refit, update the pins (and say why).
 expect:
   targets:
     # duty factor, toe y <= min y + 2 % of the step height (paper: 0.1782 / 0.227 / 0.3267)
-    - {metric: duty_factor, drivers: {L3: min}, value: 0.06563, tolerance: 0.0005}  # paper 0.1782
-    - {metric: duty_factor, drivers: {L3: avg}, value: 0.06717, tolerance: 0.0005}  # paper 0.227
-    - {metric: duty_factor, drivers: {L3: max}, value: 0.08810, tolerance: 0.0005}  # paper 0.3267
+    - {metric: duty_factor, drivers: {L3: min}, value: 0.07077, tolerance: 0.0005}  # paper 0.1782
+    - {metric: duty_factor, drivers: {L3: avg}, value: 0.07141, tolerance: 0.0005}  # paper 0.227
+    - {metric: duty_factor, drivers: {L3: max}, value: 0.09075, tolerance: 0.0005}  # paper 0.3267
     # depth of the toe path below O2, m (paper's "height of the trajectory": 0.073 / 0.1924 / 0.281)
-    - {metric: depth_below_pivot, drivers: {L3: min}, value: 0.11713, tolerance: 0.0005}  # paper 0.073
-    - {metric: depth_below_pivot, drivers: {L3: avg}, value: 0.11503, tolerance: 0.0005}  # paper 0.1924
-    - {metric: depth_below_pivot, drivers: {L3: max}, value: 0.09645, tolerance: 0.0005}  # paper 0.281
+    - {metric: depth_below_pivot, drivers: {L3: min}, value: 0.10718, tolerance: 0.0005}  # paper 0.073
+    - {metric: depth_below_pivot, drivers: {L3: avg}, value: 0.10469, tolerance: 0.0005}  # paper 0.1924
+    - {metric: depth_below_pivot, drivers: {L3: max}, value: 0.08511, tolerance: 0.0005}  # paper 0.281
     # Table 2, alpha = input and beta = output angle of each loop, degrees, at min and max L3
     - {loop: three_bar, angle: input, drivers: {L3: min}, range: [0, 360], tolerance: 0.1}  # paper 0-360
     - {loop: three_bar, angle: input, drivers: {L3: max}, range: [0, 360], tolerance: 0.1}  # paper 0-360
     - {loop: three_bar, angle: output, drivers: {L3: min}, range: [93.80, 124.20], tolerance: 0.1}  # paper 94-124
     - {loop: three_bar, angle: output, drivers: {L3: max}, range: [95.90, 114.10], tolerance: 0.1}  # paper 96-114
-    - {loop: parallelogram_1, angle: input, drivers: {L3: min}, range: [52.73, 139.89], tolerance: 0.1}  # paper 51.6-141
-    - {loop: parallelogram_1, angle: input, drivers: {L3: max}, range: [33.72, 86.24], tolerance: 0.1}  # paper 35.9-86.7
-    - {loop: parallelogram_1, angle: output, drivers: {L3: min}, range: [52.73, 139.89], tolerance: 0.1}  # paper 50.8-139
-    - {loop: parallelogram_1, angle: output, drivers: {L3: max}, range: [33.72, 86.24], tolerance: 0.1}  # paper 35.0-86.0
+    - {loop: parallelogram_1, angle: input, drivers: {L3: min}, range: [51.90, 139.01], tolerance: 0.1}  # paper 51.6-141
+    - {loop: parallelogram_1, angle: input, drivers: {L3: max}, range: [33.85, 86.19], tolerance: 0.1}  # paper 35.9-86.7
+    - {loop: parallelogram_1, angle: output, drivers: {L3: min}, range: [51.90, 139.01], tolerance: 0.1}  # paper 50.8-139
+    - {loop: parallelogram_1, angle: output, drivers: {L3: max}, range: [33.85, 86.19], tolerance: 0.1}  # paper 35.0-86.0
     - {loop: five_bar, angle: input, drivers: {L3: min}, range: [0, 360], tolerance: 0.1}  # paper 0-360
     - {loop: five_bar, angle: input, drivers: {L3: max}, range: [0, 360], tolerance: 0.1}  # paper 0-360
     - {loop: five_bar, angle: output, drivers: {L3: min}, range: [29.70, 60.10], tolerance: 0.1}  # paper 29.5-60.3
     - {loop: five_bar, angle: output, drivers: {L3: max}, range: [51.60, 69.80], tolerance: 0.1}  # paper 51.5-69.9
-    - {loop: parallelogram_2, angle: input, drivers: {L3: min}, range: [52.09, 141.62], tolerance: 0.1}  # paper 51.1-145
-    - {loop: parallelogram_2, angle: input, drivers: {L3: max}, range: [33.26, 85.85], tolerance: 0.1}  # paper 34.5-87.6
-    - {loop: parallelogram_2, angle: output, drivers: {L3: min}, range: [52.09, 141.62], tolerance: 0.1}  # paper 49.7-140
-    - {loop: parallelogram_2, angle: output, drivers: {L3: max}, range: [33.26, 85.85], tolerance: 0.1}  # paper 33.1-85.7
-    - {loop: foot, angle: input, drivers: {L3: min}, range: [107.98, 170.55], tolerance: 0.1}  # paper 107.4-169.7
-    - {loop: foot, angle: output, drivers: {L3: min}, range: [11.46, 74.03], tolerance: 0.1}  # paper 7.0-69.33
+    - {loop: parallelogram_2, angle: input, drivers: {L3: min}, range: [51.59, 141.62], tolerance: 0.1}  # paper 51.1-145
+    - {loop: parallelogram_2, angle: input, drivers: {L3: max}, range: [32.84, 86.73], tolerance: 0.1}  # paper 34.5-87.6
+    - {loop: parallelogram_2, angle: output, drivers: {L3: min}, range: [51.59, 141.62], tolerance: 0.1}  # paper 49.7-140
+    - {loop: parallelogram_2, angle: output, drivers: {L3: max}, range: [32.84, 86.73], tolerance: 0.1}  # paper 33.1-85.7
+    - {loop: foot, angle: input, drivers: {L3: min}, range: [109.12, 171.66], tolerance: 0.1}  # paper 107.4-169.7
+    - {loop: foot, angle: output, drivers: {L3: min}, range: [7.44, 69.98], tolerance: 0.1}  # paper 7.0-69.33

@@ -51,17 +51,17 @@ units: {length: m, angle: deg, mass: kg}
 points:  # reference pose: crank angle 0 (A on +x of O1), L3 = avg
   O1: [0, 0]  # hip: crank axle (ground)
   O2: [-0.12, -0.15]  # stifle (ground; paper: (-0.12, -0.15) m)
-  A: [0.0273777595889, 0]  # crank pin
-  B: [-0.273655315751, -0.00101213379141]  # pelvis end of L3 (Jansen's upper joint)
-  C: [-0.247459931376, -0.207387525641]  # apex of the femur lever (Jansen's top apex)
-  D: [-0.0652691185913, -0.330525209433]  # heel of the hoof: end of the digital extensor cord E-D
-  E: [-0.190237653687, -0.283269031802]  # front of the hock on the cannon
-  F: [-0.0627777223101, -0.225881506161]  # hock (Jansen's lower joint)
-  G: [-0.15156604277, -0.456966943559]  # toe (end effector)
-  H: [-0.10048661661, -0.391033824644]  # coffin end of the pastern
-  I: [-0.174494002961, -0.230737731524]  # origin of the flexor cord I-H on the tibia
-  J: [-0.0487661111243, -0.343283977783]  # fetlock (Jansen's foot)
-  K: [0.0189750545602, -0.0623173556014]  # hamstring origin on the coupler triangle A-B-K
+  A: [0.027382601605407758, 0]  # crank pin
+  B: [-0.27265520491478734, 0.0007318282752871962]  # pelvis end of L3 (Jansen's upper joint)
+  C: [-0.24922996799588845, -0.20471877414070985]  # apex of the femur lever (Jansen's top apex)
+  D: [-0.06900663100707796, -0.3326014201286876]  # heel of the hoof: end of the digital extensor cord E-D
+  E: [-0.19256752379319012, -0.28070509850333114]  # front of the hock on the cannon
+  F: [-0.06333755579730165, -0.22598632436262134]  # hock (Jansen's lower joint)
+  G: [-0.15759577944461323, -0.4572018530520181]  # toe (end effector)
+  H: [-0.10446714991047004, -0.39282119277795347]  # coffin end of the pastern
+  I: [-0.17504695112746838, -0.23062819436991835]  # origin of the flexor cord I-H on the tibia
+  J: [-0.053724165687482166, -0.3438457786881813]  # fetlock (Jansen's foot)
+  K: [0.017348352351557614, -0.06205190671485005]  # hamstring origin on the coupler triangle A-B-K
 
 ground: [O1, O2]
 

@@ -5,7 +5,7 @@ independently of the simulator:
 * four-bar, Klann's drive four-bar, slider-crank: the closed forms the YAML comments give, recomputed
   here from the file's own lengths and coordinates (a changed length leaves a stale expectation);
 * Jansen: the published figures (stride 67.91 mm, lift 22.46 mm, ...);
-* horse leg: a regression pin, which the fitting script's own dyad solver reproduces.
+* horse leg: a regression pin, which the closed-form dyad solver of tools/reconstruct_horse_leg.py reproduces.
 """
 
 from __future__ import annotations
@@ -147,7 +147,7 @@ def horse_report():
 
 
 def test_horse_leg_pins_agree_with_the_fitting_scripts_own_solver(horse_report):
-    """The regression pins are the current figures, as an independent solver (the fitting script's
+    """The regression pins are the current figures, as an independent solver (the reconstruction tool's
     closed-form dyads, 3600 crank angles, its own duty factor) sees them, within their tolerances."""
     rep, defs = horse_report
     targets, doc = expect_of("horse_leg.yaml")
@@ -176,19 +176,3 @@ def test_horse_leg_pins_say_the_papers_numbers_beside_them():
     assert len(lines) == 24 and all("# paper " in ln for ln in lines)
     for paper in ("0.1782", "0.227", "0.3267", "0.073", "0.1924", "0.281", "94-124", "7.0-69.33"):
         assert f"paper {paper}" in block
-
-
-def test_the_fitting_script_keeps_the_expect_block_when_it_rewrites_the_file(tmp_path, horse_report):
-    tool = load_tool("reconstruct_horse_leg")
-    rep, defs = horse_report
-    x, _, _, _, _ = tool.read_yaml(MECHANISMS / "horse_leg.yaml")
-    shipped = (MECHANISMS / "horse_leg.yaml").read_text()
-    out = tmp_path / "horse_leg.yaml"
-    out.write_text(shipped)
-    tool.write_yaml(x, defs, rep, out)
-    text = out.read_text()
-    head = shipped.index("# Expectations: a REGRESSION pin")
-    assert text.endswith(shipped[head:]) and text.count("\nexpect:") == 1
-    fresh = tmp_path / "fresh.yaml"  # a file without a block gets none
-    tool.write_yaml(x, defs, rep, fresh)
-    assert "expect:" not in fresh.read_text()

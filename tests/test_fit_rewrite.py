@@ -68,7 +68,7 @@ def test_block_style_values_and_negative_indexes():
     key = normalise(data, ("a", "c", -1))
     assert key == ("a", "c", 1)
     out = rewrite_numbers(text, {("a", "b"): 10.5, key: 4.0})
-    assert out == "a:\n  b: 10.5 # one\n  c:\n    - 2.5\n    - 4.0\n"
+    assert out == "a:\n  b: 10.5  # one\n  c:\n    - 2.5\n    - 4.0\n"  # two spaces kept before the comment
 
 
 @pytest.mark.parametrize("text, path, words", [

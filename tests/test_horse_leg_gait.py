@@ -4,8 +4,8 @@ fully at every L3 level, and its look holds in a real product simulation (the co
 design script): every joint below y = +0.05 m, stifle above hock above fetlock above toe, the tibia
 down and back in stance, no joint below the toe's lowest point, the toe lowest and moving backward (+x) in
 stance. The findings this file claims in docs/horse_leg_gait.md are asserted on the product's
-summary; the design script's dyad chain is checked against the core; the fit targets file is
-checked against the file."""
+summary; the design script's dyad chain is checked against the core (its fit targets file:
+tests/test_fitted_mechanisms.py)."""
 
 from __future__ import annotations
 
@@ -21,7 +21,6 @@ from conftest import load_tool
 
 ROOT = Path(__file__).resolve().parent.parent
 YAML = ROOT / "mechanisms" / "horse_leg_gait.yaml"
-TARGETS = ROOT / "mechanisms" / "targets" / "horse_leg_gait.targets.yaml"
 PAPER_JOINTS = ("O1", "O2", "A", "B", "C", "D", "E", "F", "G", "H", "I", "J")
 LEVELS = ("min", "avg", "max")
 O2 = np.array([-0.12, -0.15])
@@ -156,29 +155,3 @@ def test_design_script_solver_matches_the_core(sweep, doc):
         assert all(np.all(v > 0) for v in h2.values())
         for n in doc["points"]:
             assert np.abs(P[n][0, 0] - sweep[lev]["P"][n]).max() < 1e-8, (lev, n)
-
-
-def test_targets_file_names_the_files_fields(doc):
-    """Every fit parameter of the targets file is a number the mechanism file writes, and the start
-    design lies inside its bounds (fit refuses it otherwise)."""
-    tg = yaml.safe_load(TARGETS.read_text())
-    for path, bounds in tg["parameters"].items():
-        node = doc
-        for part in path.split("."):
-            node = node[int(part)] if isinstance(node, list) else node[part]
-        if isinstance(bounds, list):
-            assert bounds[0] <= node <= bounds[1], path
-
-
-def test_check_reproduces_the_fit_cost_in_the_header():
-    """The shipped file is `horseleg fit`'s output: `check` with the same targets file gives back the
-    cost its header states (sum of weight * r^2 over the targets), to the header's printed digits."""
-    import re
-
-    header = re.search(r"cost ([0-9.]+) \(sum of weight", YAML.read_text())
-    assert header, "the file carries fit's header"
-    weights = [t.get("weight", 1.0) for t in yaml.safe_load(TARGETS.read_text())["targets"]]
-    out = json.loads(_cli("check", YAML, "--targets", TARGETS, "--json", ok=(0, 9)))
-    assert len(out["targets"]) == len(weights)
-    cost = sum(w * t["r"] ** 2 for w, t in zip(weights, out["targets"], strict=True))
-    assert cost == pytest.approx(float(header.group(1)), abs=1e-3)

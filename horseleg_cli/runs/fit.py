@@ -788,9 +788,34 @@ def _polish(ev: Evaluator, s: T.SearchSettings, best: Best, lo: np.ndarray, hi: 
 
 # ------------------------------------------------------------------------------- the result
 def fitted_body(plan: FitPlan, values: dict[str, float]) -> str:
-    """The mechanism text with every fitted number written in place."""
+    """The mechanism text with every fitted number written in place, and the points' coordinates
+    moved to the fitted linkage's pose at t = 0 (where every run starts), so the file draws the
+    linkage it simulates: coordinates left at the start design's pose would disagree with the fitted
+    lengths (they would still only pick the assembly branch, but a reader could not tell)."""
     keys = {p.path: p.key for p in [*plan.free, *plan.tied]}
-    return rewrite_numbers(plan.text, {keys[path]: v for path, v in values.items()}, plan.file)
+    body = rewrite_numbers(plan.text, {keys[path]: v for path, v in values.items()}, plan.file)
+    return rewrite_numbers(body, starting_pose(body, plan.file), plan.file)
+
+
+def starting_pose(text: str, file: str) -> dict[Path, float]:
+    """Every point coordinate the file writes as a number, at the assembled pose at t = 0, in the
+    file's length unit (a coordinate written otherwise, say as an alias, is left as it is)."""
+    from horseleg_cli.core import constraints as C
+    from horseleg_cli.core import kinematics as K
+
+    model = compile_model(parse_spec(text, file))
+    q = K.initial_position(model)[None]
+    xy = C.point_kinematics(model, q, np.zeros_like(q), np.zeros_like(q), model.point_body, model.point_local)[0][0]
+    data, smap = load_yaml(text, file)
+    out = {}
+    for i, name in enumerate(model.point_names):
+        for k in range(2):
+            path = ("points", name, k)
+            old = value_at(data, path) if path in smap.marks else None
+            new = float(xy[i, k]) / model.units.length
+            if isinstance(old, int | float) and abs(new - old) > 1e-12 * max(1.0, abs(old)):  # not a ground
+                out[path] = new  # point, nor a coordinate the fit left (a 0 stays "0", not 1e-17)
+    return out
 
 
 def report_fitted(plan: FitPlan, outcome: FitOutcome, body: str, name: str) -> tuple[list[Evaluation], list[dict]]:

@@ -126,13 +126,14 @@ _PADDED_COMMENT = re.compile(r"^([^\n#]*?)( {2,})#")
 
 def _aligned(rest: str, grown: int) -> str:
     """The rest of a line after a token that grew by `grown` characters, with the padding before a
-    trailing comment taken in or let out so the comment stays in its column (one space at least)."""
+    trailing comment taken in or let out so the comment stays in its column (two spaces at least,
+    as the padding it found had)."""
     if grown == 0:
         return rest
     m = _PADDED_COMMENT.match(rest)
     if not m:
         return rest
-    pad = max(len(m.group(2)) - grown, 1)
+    pad = max(len(m.group(2)) - grown, 2)
     return m.group(1) + " " * pad + rest[m.end(2):]
 
 
