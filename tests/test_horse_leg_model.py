@@ -177,3 +177,35 @@ def test_v2_attempt_patch_still_applies(tmp_path):
         (tmp_path / name).write_bytes(r.stdout)
     r = subprocess.run(["git", "apply", "--check", str(patch)], cwd=tmp_path, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+
+
+def test_the_product_agrees_with_the_closed_form_solver_and_the_energy_method(tool, tmp_path):
+    """An inverse-dynamics sweep over the three L3 levels (one crank period, dt 1 ms) against the
+    reconstruction tool's closed-form dyads at the same crank angles, and the crank effort against
+    the energy-method torque tau = d(T + V)/d(theta) on 3600 crank angles (L3 does no work)."""
+    import subprocess
+    import sys
+
+    h5 = tmp_path / "horse.h5"
+    r = subprocess.run([sys.executable, "-m", "horseleg_cli", "sweep", str(YAML), "--l3", "min,avg,max",
+                        "--analysis", "inverse", "--t-end", "3.1416", "--dt", "0.001", "-o", str(h5)],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    from horseleg_cli.io.results import ResultsFile
+
+    x, branches, _, _, _ = tool.read_yaml(YAML)
+    X = np.asarray(x, float)[:, None]
+    g = tool.derived(X)
+    fine = np.linspace(0, 2 * np.pi, 3600, endpoint=False)
+    with ResultsFile(h5) as rf:
+        assert len(rf.run_names) == 3
+        for i, (run, level) in enumerate(zip(rf.run_names, ("L3min", "L3avg", "L3max"), strict=True)):
+            t = rf.dataset(run, "time")
+            L3 = np.array([[float(g[level][0])]])
+            pts, _, _ = tool.solve(X, 2.0 * t, L3, branches)
+            for name in "ABCDEFGHIJ":
+                assert np.abs(rf.dataset(run, f"points/{name}/position") - pts[name][0, 0]).max() < 1e-12, name
+            P, _, _ = tool.solve(X, fine, L3, branches)
+            tau = tool.energy_torque(P, fine[1] - fine[0])[0][0]
+            effort = rf.dataset(run, "drivers/crank/effort")
+            assert np.abs(effort - np.interp(2.0 * t, fine, tau, period=2 * np.pi)).max() < 3e-6 * np.abs(tau).max(), i

@@ -5,10 +5,10 @@
 #       -o X.yaml
 #   .venv/bin/horseleg check mechanisms/horse_leg.yaml --targets mechanisms/targets/horse_leg.targets.yaml
 #
-# X.yaml comes back as the shipped file (the shipped numbers are this fit's fixed point; the
-# tolerances it holds, the time it takes and a fit from a perturbed start are in
-# docs/horse_leg_model.md, section 4). `check` fails (exit 9) on purpose: the depths, the duty
-# factors and two of the findings are missed, by the amounts docs/reproduction.md gives.
+# X.yaml comes back as the shipped file: its numbers are this fit's fixed point (a refit takes about
+# 9 s; how the fit was started, and what it changed, is in docs/horse_leg_model.md, section 4).
+# `check` fails (exit 9) on purpose: the depths, the duty factors and three of the findings (the
+# acceleration peak and the torque signs) are missed, by the amounts docs/horse_leg_model.md gives.
 #
 # Priorities, as weights of the squared residuals (a residual is 1 at the tolerance):
 #   1. Table 2: every range end within 5 deg, weight 4 (a row at its tolerance costs 4);
