@@ -208,8 +208,8 @@ def test_kinematics_shows_stored_speed_over_one_cycle_with_stance_shaded(horse, 
     stance = [iv for r in summary(files["horse"])["runs"] for iv in r["metrics"]["stance"]]
     assert any(td > lo for td, lo in stance), stance  # the fixture has a stance across the window edge
     want = []
-    for td, lo in stance:  # a wrapping interval is shaded at both ends of the window
-        want += [(td, lo)] if td < lo else [(td, x[-1]), (x[0], lo)]
+    for td, lo in stance:  # a wrapping interval is shaded at both ends of the window [t_end - T, t_end]
+        want += [(td, lo)] if td < lo else [(td, x[-1]), (x[-1] - np.pi, lo)]
     spans = sorted((p.get_x(), p.get_x() + p.get_width()) for p in ax_v.patches if p.get_height() == 1)
     np.testing.assert_allclose(spans, sorted(want), rtol=0, atol=1e-12)
 

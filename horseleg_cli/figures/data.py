@@ -180,11 +180,15 @@ class RunView:
 
     def stance_spans(self) -> list[tuple[float, float]]:
         """Stance as [start, end] time spans inside the window; an interval that wraps the window
-        edge (lift-off < touchdown) gives two spans. None for a `flat_path`."""
+        edge (lift-off < touchdown) gives two spans. None for a `flat_path`. Over a full crank cycle
+        the window is [t_end - T, t_end], which starts up to one step before its first sample: the
+        wrapped span starts there too, so the shaded time is the duty factor times T exactly."""
         t = self.time[self.window]
         if not len(t) or self.flat_path:
             return []
         t0, t1 = float(t[0]), float(t[-1])
+        if self.period is not None and t1 - t0 < self.period <= t1 - float(self.time[0]):
+            t0 = t1 - self.period
         spans = []
         for td, lo in self.stance:
             if lo >= td:

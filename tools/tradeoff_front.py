@@ -1,0 +1,137 @@
+"""The trade-off between the paper's Table 2 and its gait figures, as a front of `horseleg fit` runs
+with different weights (docs/reproduction.md shows the plot).
+
+    .venv/bin/python tools/tradeoff_front.py            # refit every weight (~10 min on two cores), then plot
+    .venv/bin/python tools/tradeoff_front.py --plot     # plot from the cached docs/figures/reproduction/tradeoff_front.json
+
+Each point of the front is `horseleg fit mechanisms/horse_leg.yaml` with the Table-2-faithful
+model's own targets file, every Table 2 target's weight set to one value w (the gait targets keep
+theirs), started from the shipped file, its lower-leg stage searched by differential evolution
+around that start (LOWER_SEARCH; seed 0, `--jobs 2`). Each fitted file is then scored, like both shipped models,
+by `horseleg check --targets` with the same targets (their parameters dropped, so the leg-shaped
+model, whose fields differ but whose five loops and metrics have the same names, is scored alike):
+
+- x: the worst Table 2 range end, degrees off the paper (the 18 rows of the targets file);
+- y: the gait residual, the root mean square of the depth and duty-factor residuals at the three
+  L3 levels, each in units of its tolerance (10 % of a depth, 0.03 of a duty factor): 1 is "at the
+  tolerance".
+
+A geometry that gave both would sit near the origin; none does.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+HORSELEG = Path(sys.executable).with_name("horseleg")
+TARGETS = ROOT / "mechanisms" / "targets" / "horse_leg.targets.yaml"
+CACHE = ROOT / "docs" / "figures" / "reproduction" / "tradeoff_front.json"
+FIGURE = ROOT / "docs" / "figures" / "reproduction" / "tradeoff_front.png"
+WEIGHTS = (0.0, 0.05, 0.25, 1.0, 4.0, 16.0)  # the shipped file's Table 2 weight is 4
+MODELS = {"horse_leg.yaml (shipped, Table 2 first)": "mechanisms/horse_leg.yaml",
+          "horse_leg_gait.yaml (shipped, leg-shaped)": "mechanisms/horse_leg_gait.yaml"}
+GAIT = ("depth@", "duty@")
+# the lower leg searched by differential evolution around the shipped design (a local polish alone
+# stalls there: the design sits next to the edge where the tibia's parallelogram stops assembling)
+LOWER_SEARCH = {"method": "global", "around": 0.03, "popsize": 8, "maxiter": 10, "polish_iterations": 10}
+
+
+def horseleg(*args: str, ok=(0,)) -> str:
+    res = subprocess.run([str(HORSELEG), *args], capture_output=True, text=True, cwd=ROOT)
+    if res.returncode not in ok:
+        raise SystemExit(f"horseleg {' '.join(args)} failed ({res.returncode}):\n{res.stderr}")
+    return res.stdout
+
+
+def score(mechanism: Path, scoring: Path) -> dict:
+    """The two axes of the front for one file, from `horseleg check --json`."""
+    rows = json.loads(horseleg("check", str(mechanism), "--targets", str(scoring), "--json", ok=(0, 9)))["targets"]
+    table2 = [abs(t["r"]) * 5.0 for t in rows if t["kind"] == "loop"]  # r = error / 5 deg
+    gait = [t["r"] for t in rows if t["name"].startswith(GAIT)]
+    findings = [t for t in rows if t["kind"] == "metric" and not t["name"].startswith(GAIT)]
+    return {"table2_worst_deg": max(table2), "gait_rms": math.sqrt(sum(r * r for r in gait) / len(gait)),
+            "findings_held": sum(t["pass"] for t in findings), "findings": len(findings),
+            "depths": [t["got"] for t in rows if t["name"].startswith("depth@")],
+            "duty_factors": [t["got"] for t in rows if t["name"].startswith("duty@")]}
+
+
+def run(tmp: Path) -> dict:
+    spec = yaml.safe_load(TARGETS.read_text())
+    scoring = tmp / "scoring.targets.yaml"
+    scoring.write_text(yaml.safe_dump({"schema_version": 1, "run": spec["run"], "targets": spec["targets"]},
+                                      sort_keys=False))
+    out = {"weights": {}, "models": {}}
+    for label, path in MODELS.items():
+        out["models"][label] = score(ROOT / path, scoring)
+    for w in WEIGHTS:
+        stages = [dict(st, **LOWER_SEARCH) if st["name"] == "lower" else st for st in spec["stages"]]
+        weighted = dict(spec, stages=stages,
+                        targets=[dict(t, weight=w) if "loop" in t else t for t in spec["targets"]])
+        targets = tmp / f"w{w}.targets.yaml"
+        targets.write_text(yaml.safe_dump(weighted, sort_keys=False))
+        fitted = tmp / f"w{w}.yaml"
+        horseleg("fit", "mechanisms/horse_leg.yaml", "--targets", str(targets), "-o", str(fitted), "--jobs", "2",
+                 "--json", ok=(0, 9))
+        out["weights"][str(w)] = score(fitted, scoring)
+        print(f"Table 2 weight {w:g}: {out['weights'][str(w)]}", flush=True)
+    return out
+
+
+def plot(data: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.6), layout="constrained")
+    ws = sorted(data["weights"], key=float)
+    xs = [data["weights"][w]["table2_worst_deg"] for w in ws]
+    ys = [data["weights"][w]["gait_rms"] for w in ws]
+    ax.plot(xs, ys, "o-", color="tab:blue", label="horseleg fit of horse_leg.yaml, Table 2 weight w")
+    for w, x, y in zip(ws, xs, ys, strict=True):
+        held = data["weights"][w]
+        ax.annotate(f"w = {float(w):g} ({held['findings_held']}/{held['findings']} findings)", (x, y),
+                    textcoords="offset points", xytext=(6, 4), fontsize=8)
+    for (label, m), marker, colour in zip(data["models"].items(), ("s", "D"), ("black", "tab:red"), strict=True):
+        ax.plot([m["table2_worst_deg"]], [m["gait_rms"]], marker, color=colour, ms=8, linestyle="none",
+                label=f"{label}: {m['findings_held']}/{m['findings']} findings")
+    ax.axvline(5.0, color="0.6", lw=0.8, ls="--")
+    ax.axhline(1.0, color="0.6", lw=0.8, ls="--")
+    ax.text(5.0, ax.get_ylim()[0], " Table 2 tolerance (5 deg)", fontsize=7, color="0.4", va="bottom")
+    ax.set_xscale("symlog", linthresh=5.0)
+    ax.set_xlabel("worst Table 2 range end off the paper [deg]")
+    ax.set_ylabel("gait residual: RMS of depth and duty-factor errors [tolerances]")
+    ax.set_title("Table 2 against the gait figures: no geometry gives both")
+    ax.legend(fontsize=7, loc="upper right")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(path)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--plot", action="store_true", help="only plot, from the cached JSON")
+    args = ap.parse_args(argv)
+    if not args.plot:
+        with tempfile.TemporaryDirectory() as tmp:
+            data = run(Path(tmp))
+        CACHE.parent.mkdir(parents=True, exist_ok=True)
+        CACHE.write_text(json.dumps(data, indent=1) + "\n")
+    data = json.loads(CACHE.read_text())
+    plot(data, FIGURE)
+    print(f"wrote {FIGURE.relative_to(ROOT)}")
+
+
+if __name__ == "__main__":
+    main()
