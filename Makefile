@@ -15,11 +15,19 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
+# The paper's L3 sweep of both shipped horse models, each followed by its gait summary:
+# horse_leg (Table 2 within 5 degrees, not leg-shaped) and horse_leg_gait (leg-shaped, walks like a
+# leg); docs/reproduction.md compares them. The sweep's own table goes to /dev/null (summary prints it).
+DEMO_MODELS := horse_leg horse_leg_gait
+
 demo: $(STAMP)
 	@mkdir -p demo-output
-	$(BIN)/horseleg sweep mechanisms/horse_leg.yaml --l3 min,avg,max --jobs 2 \
-		-o demo-output/horse_leg_sweep.h5 --force
-	$(BIN)/horseleg summary demo-output/horse_leg_sweep.h5
+	@for m in $(DEMO_MODELS); do \
+		echo "== $$m: horseleg sweep mechanisms/$$m.yaml --l3 min,avg,max" >&2; \
+		$(BIN)/horseleg sweep mechanisms/$$m.yaml --l3 min,avg,max --jobs 2 \
+			-o demo-output/$${m}_sweep.h5 --force >/dev/null || exit $$?; \
+		$(BIN)/horseleg summary demo-output/$${m}_sweep.h5 || exit $$?; \
+	done
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
