@@ -1,27 +1,32 @@
-"""Generate docs/reproduction.md from real runs of the shipped horse-leg model. Nobody types it.
+"""Generate docs/reproduction.md from real runs of both shipped horse-leg models. Nobody types it.
 
-    .venv/bin/python tools/make_reproduction_report.py [--mechanism mechanisms/horse_leg.yaml]
-                                                       [--output docs/reproduction.md]
+    .venv/bin/python tools/make_reproduction_report.py [--mechanism FILE ...] [--output docs/reproduction.md]
 
-It runs exactly the commands a user would (through the `horseleg` executable of this venv):
+By default it compares `mechanisms/horse_leg.yaml` (Table 2 within 5 degrees, not leg-shaped) and
+`mechanisms/horse_leg_gait.yaml` (leg-shaped, walks like a leg) with the paper, side by side; a
+model is named by its file's stem. For each file it runs exactly the commands a user would (through
+the `horseleg` executable of this venv):
 
     horseleg sweep MECH --l3 min,avg,max --analysis inverse -o <tmp>/sweep.h5
     horseleg summary <tmp>/sweep.h5 --json
     horseleg classify MECH --json
     horseleg sweep MECH --l3 <min>:<max>:7 -o <tmp>/fine.h5       (monotonicity in L3)
-    horseleg plot <tmp>/sweep.h5 --kind K [--run L3=avg] -o docs/figures/<report>/<figure>.png   (FIGURES)
+    horseleg summary <tmp>/fine.h5 --json
+    horseleg plot <tmp>/sweep.h5 --kind K [--run L3=avg] -o docs/figures/<report>/<model>/<figure>.png
 
-and sets every quantitative figure of the paper beside ours, with the difference, then checks the
-paper's qualitative findings from the data. The checks, stated once:
+and sets every quantitative figure of the paper beside both models' numbers, with the difference,
+then checks the paper's qualitative findings on the L3 = avg run from the product's own metrics
+(`summary --json`, the vocabulary of docs/targets.md):
 
-- toe speed rises before touchdown: the mean of d|v|/dt over the 10 % of the period before each
-  touchdown is positive; and drops after it: |v| 5 % of the period after touchdown is below |v| at
-  touchdown;
-- acceleration peaks before grounding: the instant of max |a| lies in the quarter period before a
-  touchdown;
-- crank torque is positive in swing and negative in stance: the mean effort over the swing samples is
-  > 0 and over the stance samples < 0;
+- toe speed rises before touchdown: `speed_rise_before_touchdown` > 0;
+- and drops after it: `speed_drop_after_touchdown` > 0;
+- acceleration peaks just before grounding: `t_accel_max_rel_touchdown` in [-T/4, 0);
+- crank torque positive in swing and negative in stance: `drivers.crank.effort_mean_swing` > 0 and
+  `drivers.crank.effort_mean_stance` < 0;
 - step height and depth below O2 are monotone (strictly increasing) in L3 over 7 lengths.
+
+The tables are built by the pure functions `*_rows` (a row: its leading cells and one `Cell` per
+model), so tests/test_reproduction_report.py checks them on made-up data without running anything.
 """
 
 from __future__ import annotations
@@ -29,17 +34,33 @@ from __future__ import annotations
 import argparse
 import datetime as dt
 import json
+import math
+import shutil
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
-
-import h5py
-import numpy as np
+from typing import NamedTuple
 
 ROOT = Path(__file__).resolve().parent.parent
 HORSELEG = Path(sys.executable).with_name("horseleg")
 
+DEFAULT_MECHANISMS = ("mechanisms/horse_leg.yaml", "mechanisms/horse_leg_gait.yaml")
+MODEL_DOCS = {  # model -> its doc (relative to docs/) and what it trades, for the intro
+    "horse_leg": (
+        "horse_leg_model.md",
+        "the Table-2-faithful reconstruction of Fig. 2c: its five loops' angle ranges lie within 5° of "
+        "Table 2, but the linkage is a tangle that does not look like a leg, and it misses the paper's "
+        "depths and duty factors",
+    ),
+    "horse_leg_gait": (
+        "horse_leg_gait.md",
+        "the leg-shaped model on Jansen's core: it looks like a hind limb (toe lowest, hock behind the "
+        "stifle) and its depth and duty factor grow with L3 as in the paper, but it misses the absolute "
+        "numbers and most of Table 2's ranges, which it weighs last",
+    ),
+}
+LEVELS = ("min", "avg", "max")
 PAPER_DUTY = {"min": 0.1782, "avg": 0.227, "max": 0.3267}
 PAPER_DEPTH = {"min": 0.073, "avg": 0.1924, "max": 0.281}
 PAPER_MIN_SPEED = 1.08  # m/s "regards to the maximum length"
@@ -57,6 +78,13 @@ TABLE2 = {  # loop -> {"alpha"/"beta": {level: (lo, hi)}}, degrees (paper's Tabl
     },
     "foot": {"alpha": {"min": (107.4, 169.7)}, "beta": {"min": (7.0, 69.33)}},
 }
+TABLE2_TYPES = {
+    "three_bar": ("crank-rocker", "engineering", False),
+    "parallelogram_1": ("2Plsls", "biological", True),
+    "five_bar": ("5R", "engineering", False),
+    "parallelogram_2": ("2Plsls", "biological", True),
+    "foot": ("foot", "biological", True),
+}
 # our figures beside the paper's: file name, kind, runs drawn ([] = all three), what the paper calls it
 FIGURES = {
     "fig2c_mechanism": ("mechanism", [], "Fig. 2c: the linkage"),
@@ -66,13 +94,200 @@ FIGURES = {
     "fig6bc_kinematics": ("kinematics", ["L3=avg"], "Fig. 6b, 6c: toe speed and acceleration, L3 = avg"),
     "fig6d_torque": ("torque", ["L3=avg"], "Fig. 6d: driving torque and power, L3 = avg"),
 }
-TABLE2_TYPES = {
-    "three_bar": ("crank-rocker", "engineering", False),
-    "parallelogram_1": ("2Plsls", "biological", True),
-    "five_bar": ("5R", "engineering", False),
-    "parallelogram_2": ("2Plsls", "biological", True),
-    "foot": ("foot", "biological", True),
-}
+
+
+class Cell(NamedTuple):
+    """One model's entry in a row: what is shown, and whether it meets the paper (None: no target)."""
+
+    text: str
+    ok: bool | None = None
+
+
+class Row(NamedTuple):
+    lead: tuple[str, ...]  # the leading cells: quantity, L3, paper, ...
+    cells: dict[str, Cell]  # model -> its cell
+
+
+MISSING = Cell("—", False)
+
+
+def yes(ok: bool) -> str:
+    return "yes" if ok else "**no**"
+
+
+def render(headers: list[str], rows: list[Row], models: list[str]) -> list[str]:
+    """A markdown table: the leading columns, then one column per model."""
+    out = ["| " + " | ".join([*headers, *(f"`{m}`" for m in models)]) + " |",
+           "|" + "---|" * (len(headers) + len(models))]
+    for row in rows:
+        cells = []
+        for m in models:
+            c = row.cells.get(m, MISSING)
+            cells.append(c.text if c.ok is None or c.text == "—" else f"{c.text} · {yes(c.ok)}")
+        out.append("| " + " | ".join([*row.lead, *cells]) + " |")
+    return out
+
+
+LABEL_CELLS = {"gait": 2, "Table 2 ranges": 3, "Table 2 types": 1, "findings": 1}  # leading cells naming a row
+
+
+def misses(sections: dict[str, list[Row]], model: str) -> dict[str, list[str]]:
+    """Per section, every row where `model` misses its target, named by its leading cells."""
+    out = {}
+    for name, rows in sections.items():
+        missed = [" ".join(r.lead[:LABEL_CELLS.get(name, 1)]) for r in rows
+                  if r.cells.get(model, MISSING).ok is False]
+        if missed:
+            out[name] = missed
+    return out
+
+
+def gait_rows(data: dict[str, dict]) -> list[Row]:
+    """Duty factor and depth below O2 per L3 level against the paper (Fig. 5, §IV-B)."""
+    rows = []
+    for lv in LEVELS:
+        cells = {}
+        for model, d in data.items():
+            x = d["runs"][lv]["metrics"]["duty_factor"] if lv in d["runs"] else None
+            cells[model] = MISSING if x is None else Cell(f"{x:.4f} ({x - PAPER_DUTY[lv]:+.4f})",
+                                                          abs(x - PAPER_DUTY[lv]) <= DUTY_TOL)
+        rows.append(Row(("duty factor", lv, f"{PAPER_DUTY[lv]:.4f}", f"±{DUTY_TOL}"), cells))
+    for lv in LEVELS:
+        cells = {}
+        for model, d in data.items():
+            x = d["runs"][lv]["metrics"]["depth_below_pivot"] if lv in d["runs"] else None
+            rel = None if x is None else (x - PAPER_DEPTH[lv]) / PAPER_DEPTH[lv]
+            cells[model] = MISSING if x is None else Cell(f"{x:.4f} ({x - PAPER_DEPTH[lv]:+.4f}, {rel:+.1%})",
+                                                          abs(rel) <= DEPTH_TOL)
+        rows.append(Row(("depth below O2 (m)", lv, f"{PAPER_DEPTH[lv]:.4f}", "±10 %"), cells))
+    return rows
+
+
+def walking_speed(m: dict) -> float:
+    duty = m["duty_factor"]
+    return m["stride_length"] / (duty * m["period"]) if duty > 0 else math.nan
+
+
+def speed_rows(data: dict[str, dict]) -> list[Row]:
+    """The candidate readings of the paper's 'minimum velocity 1.08 m/s at the maximum L3' (no target)."""
+    readings = [("toe speed, minimum over the cycle", lambda m: m["foot_speed_min"]),
+                ("toe speed, maximum over the cycle", lambda m: m["foot_speed_max"]),
+                ("walking speed stride / (duty · T)", walking_speed)]
+    return [Row((what, f"{PAPER_MIN_SPEED:.2f}"),
+                {model: Cell(f"{f(d['runs']['max']['metrics']):.4f} ({f(d['runs']['max']['metrics']) - PAPER_MIN_SPEED:+.3f})")
+                 for model, d in data.items()})
+            for what, f in readings]
+
+
+def other_rows(data: dict[str, dict]) -> list[Row]:
+    """Figures the paper plots (Fig. 5, 6) without a number: ours per level, no target."""
+    quantities = [
+        ("step height (m)", lambda m: f"{m['step_height']:.4f}"),
+        ("stride (m)", lambda m: f"{m['stride_length']:.4f}"),
+        ("toe speed min / max (m/s)", lambda m: f"{m['foot_speed_min']:.4f} / {m['foot_speed_max']:.4f}"),
+        ("max acceleration (m/s²)", lambda m: f"{m['foot_acceleration_max']:.3f}"),
+        ("crank peak effort (N m)", lambda m: f"{m['drivers']['crank']['effort_peak']:.4f}"),
+        ("crank mean positive power (W)", lambda m: f"{m['drivers']['crank']['power_mean_positive']:.4f}"),
+    ]
+    return [Row((what, lv, "—"), {model: Cell(f(d["runs"][lv]["metrics"])) for model, d in data.items()})
+            for what, f in quantities for lv in LEVELS]
+
+
+def _loops(d: dict) -> dict[str, dict]:
+    return {lp["name"]: lp for lp in d["classify"]["loops"]}
+
+
+def table2_rows(data: dict[str, dict]) -> tuple[list[Row], list[str]]:
+    """Table 2's angle ranges against each model's `classify` ranges; and one line per loop or range a
+    model lacks, saying why it shows '—'."""
+    rows, why = [], []
+    for name, angles in TABLE2.items():
+        for model, d in data.items():
+            lp = _loops(d).get(name)
+            if lp is None:
+                why.append(f"`{model}`: no `{name}` row, because `{d['mech']}` declares no loop of that "
+                           "name (`horseleg classify --json` lists its loops).")
+            else:
+                lacking = sorted({lv for per in angles.values() for lv in per if not (lp.get("ranges") or {}).get(lv)})
+                if lacking:
+                    why.append(f"`{model}`: `{name}` has no range at L3 = {', '.join(lacking)} in `classify`.")
+        for ang, per in angles.items():
+            for lv, (plo, phi) in per.items():
+                cells = {}
+                for model, d in data.items():
+                    rng = ((_loops(d).get(name) or {}).get("ranges") or {}).get(lv)
+                    if not rng:
+                        cells[model] = MISSING
+                        continue
+                    lo, hi = rng[f"{ang}_deg"]
+                    dlo, dhi = lo - plo, hi - phi
+                    cells[model] = Cell(f"{lo:.1f}–{hi:.1f} ({dlo:+.1f} / {dhi:+.1f})",
+                                        max(abs(dlo), abs(dhi)) <= ANGLE_TOL)
+                rows.append(Row((name, ang, lv, f"{plo}–{phi}"), cells))
+    return rows, why
+
+
+def type_rows(data: dict[str, dict]) -> list[Row]:
+    """Table 2's linkage type, label and transmission against `classify`."""
+    rows = []
+    for name, (ptype, plabel, plinear) in TABLE2_TYPES.items():
+        cells = {}
+        for model, d in data.items():
+            lp = _loops(d).get(name)
+            if lp is None:
+                cells[model] = MISSING
+                continue
+            tr = lp.get("transmission") or {}
+            ok = lp["type"] == ptype and lp["label"] == plabel and bool(tr.get("linear")) == plinear
+            cells[model] = Cell(f"{lp['type']} / {lp['label']} / {'linear' if tr.get('linear') else 'non-linear'} "
+                                f"(index {tr.get('linearity_index', math.nan):.3g}, k = {tr.get('k', math.nan):.3g})", ok)
+        rows.append(Row((name, f"{ptype} / {plabel} / {'linear' if plinear else 'non-linear'}"), cells))
+    return rows
+
+
+def _strictly_increasing(xs: list[float]) -> bool:
+    return len(xs) > 1 and all(b > a for a, b in zip(xs, xs[1:], strict=False))
+
+
+def qualitative_rows(data: dict[str, dict]) -> list[Row]:
+    """The paper's findings (L3 = avg, Fig. 6) and its monotonicity in L3, from the product's metrics."""
+    def finding(m: dict) -> list[tuple[bool, str]]:
+        T, crank = m["period"], m["drivers"]["crank"]
+        rise, drop = m.get("speed_rise_before_touchdown"), m.get("speed_drop_after_touchdown")
+        rel = m.get("t_accel_max_rel_touchdown")
+        sw, st = crank.get("effort_mean_swing"), crank.get("effort_mean_stance")
+        if not m.get("stance") or None in (rise, drop, rel, sw, st):
+            return [(False, "no stance phase")] * 4
+        return [
+            (rise > 0, f"`speed_rise_before_touchdown` {rise:+.3g} m/s²"),
+            (drop > 0, f"`speed_drop_after_touchdown` {drop:+.3g} m/s²"),
+            (-T / 4 <= rel < 0,
+             f"max {m['foot_acceleration_max']:.3g} m/s² at {rel:+.3f} s from touchdown (T/4 = {T / 4:.3f} s)"),
+            (sw > 0 and st < 0, f"mean effort in swing {sw:+.4g}, in stance {st:+.4g} N m"),
+        ]
+
+    names = ["toe speed rises before touchdown", "toe speed drops after touchdown",
+             "acceleration peaks just before grounding", "crank torque positive in swing, negative in stance"]
+    per_model = {model: finding(d["runs"]["avg"]["metrics"]) for model, d in data.items()}
+    rows = [Row((what, "yes"), {model: Cell(per_model[model][i][1], per_model[model][i][0]) for model in data})
+            for i, what in enumerate(names)]
+    for what, key, unit in (("step height increases with L3", "step_height", "m"),
+                            ("depth below O2 increases with L3", "depth_below_pivot", "m")):
+        cells = {}
+        for model, d in data.items():
+            xs = [r["metrics"][key] for r in d["fine_runs"]]
+            Ls = [r["parameters"]["L3"] for r in d["fine_runs"]]
+            cells[model] = Cell(", ".join(f"{x:.3f}" for x in xs) + f" {unit} at L3 = {Ls[0]:.4f} … {Ls[-1]:.4f} m",
+                                _strictly_increasing(xs))
+        rows.append(Row((what, "yes (\"linearly dependent\")"), cells))
+    return rows
+
+
+def figure_rows(data: dict[str, dict], models: list[str], name: str) -> list[str]:
+    """One of FIGURES for every model, next to each other (a one-row table with a column per model)."""
+    caption = FIGURES[name][2]
+    return ["| " + " | ".join(f"`{m}`" for m in models) + " |", "|" + "---|" * len(models),
+            "| " + " | ".join(f"![{caption}, {m}]({data[m]['figs'][name]})" for m in models) + " |"]
 
 
 def horseleg(*args: str) -> str:
@@ -82,251 +297,44 @@ def horseleg(*args: str) -> str:
     return res.stdout
 
 
-def yes(ok: bool) -> str:
-    return "yes" if ok else "**no**"
+def collect(mech: str, tmp: Path, figdir: Path, doc_dir: Path) -> dict:
+    """Run everything the report shows for one mechanism file."""
+    tmp.mkdir(parents=True, exist_ok=True)
+    sweep = tmp / "sweep.h5"
+    horseleg("sweep", mech, "--l3", "min,avg,max", "--analysis", "inverse", "-o", str(sweep))
+    summary = json.loads(horseleg("summary", str(sweep), "--json"))
+    runs = {r["parameters"]["L3_level"]: r for r in summary["runs"]}
+    classify = json.loads(horseleg("classify", mech, "--json"))
+    levels = {k: r["parameters"]["L3"] for k, r in runs.items()}
+    fine = tmp / "fine.h5"
+    k = _file_units_per_metre(mech)  # --l3 numbers are in the file's units
+    horseleg("sweep", mech, "--l3", f"{levels['min'] * k:.9g}:{levels['max'] * k:.9g}:7", "-o", str(fine))
+    fine_runs = json.loads(horseleg("summary", str(fine), "--json"))["runs"]
+    if figdir.exists():
+        shutil.rmtree(figdir)  # no stale figure
+    figdir.mkdir(parents=True)
+    figs, fig_cmds = {}, []
+    for name, (kind, sel, _caption) in FIGURES.items():
+        path = figdir / f"{name}.png"
+        picked = [a for r in sel for a in ("--run", r)]
+        horseleg("plot", str(sweep), "--kind", kind, *picked, "-o", str(path), "--force")
+        figs[name] = path.relative_to(doc_dir).as_posix()
+        shown = path.relative_to(ROOT).as_posix() if path.is_relative_to(ROOT) else str(path)
+        fig_cmds.append(" ".join(["horseleg plot s.h5 --kind", kind, *picked, "-o", shown]))
+    return {
+        "mech": mech, "summary": summary, "runs": runs, "classify": classify, "levels": levels,
+        "fine_runs": fine_runs, "figs": figs, "fig_cmds": fig_cmds,
+        # the depth bound, and where stance must fall for the torque sign (horse_leg.yaml only)
+        "bound": horse_leg_tool(mech, tmp / "bound.json", "reconstruct_horse_leg.py", "--depth-bound"),
+        "window": horse_leg_tool(mech, tmp / "window.json", "horse_leg_screens.py", "torque-window"),
+    }
 
 
-def qualitative(path: Path, run: str, metrics: dict) -> list[tuple[str, bool, str]]:
-    """The paper's findings, checked on one run (see the module docstring)."""
-    with h5py.File(path, "r") as f:
-        g = f["runs"][run]
-        t = g["time"][()]
-        ee = g.attrs["end_effector"]
-        v = np.hypot(*g[f"points/{ee}/velocity"][()].T)
-        a = np.hypot(*g[f"points/{ee}/acceleration"][()].T)
-        effort = g["drivers/crank/effort"][()]
-    T = metrics["period"]
-    w = t >= t[-1] - T - 1e-12
-    w[-1] = False
-    t, v, a, effort = t[w], v[w], a[w], effort[w]
-    stance = np.zeros(len(t), bool)
-    for td, lo in metrics["stance"]:
-        stance |= ((t >= td) & (t <= lo)) if td <= lo else ((t >= td) | (t <= lo))
-    out = []
-    tds = [s[0] for s in metrics["stance"]]
-    if not tds:
-        return [("a stance phase exists", False, "the toe never meets the ground rule")]
-    dvdt = np.gradient(v, t)
-
-    def at(x, tt):
-        return float(np.interp(t[0] + (tt - t[0]) % T, t, x))
-
-    rise, drop, acc_ok = [], [], []
-    for td in tds:
-        before = np.array([(td - s - t[0]) % T + t[0] for s in np.linspace(0, 0.1 * T, 50)])
-        rise.append(float(np.mean([at(dvdt, x) for x in before])))
-        drop.append(at(v, td + 0.05 * T) - at(v, td))
-        rel = (metrics["t_accel_max"] - td + T / 2) % T - T / 2
-        acc_ok.append(-T / 4 <= rel < 0)
-    out.append(
-        (
-            "toe speed rises before touchdown",
-            all(r > 0 for r in rise),
-            f"mean d(speed)/dt over the last 0.1 T before touchdown: {', '.join(f'{r:.3g}' for r in rise)} m/s^2",
-        )
-    )
-    out.append(
-        (
-            "toe speed drops after touchdown",
-            all(d < 0 for d in drop),
-            f"speed(td + 0.05 T) - speed(td): {', '.join(f'{d:.3g}' for d in drop)} m/s",
-        )
-    )
-    rel = (metrics["t_accel_max"] - tds[0] + T / 2) % T - T / 2
-    out.append(
-        (
-            "acceleration peaks just before grounding",
-            all(acc_ok),
-            f"max acceleration {metrics['foot_acceleration_max']:.3g} m/s^2 at {rel:+.3f} s from touchdown",
-        )
-    )
-    sw, st = effort[~stance], effort[stance]
-    out.append(
-        (
-            "crank torque positive in swing, negative in stance",
-            bool(len(sw) and len(st) and sw.mean() > 0 and st.mean() < 0),
-            f"mean effort in swing {sw.mean():+.4g} N m ({np.mean(sw > 0):.0%} of swing samples > 0), "
-            f"in stance {st.mean():+.4g} N m ({np.mean(st < 0):.0%} of stance samples < 0)",
-        )
-    )
-    return out
-
-
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--mechanism", default="mechanisms/horse_leg.yaml")
-    ap.add_argument("--output", default="docs/reproduction.md")
-    args = ap.parse_args()
-    mech = args.mechanism
-    lines: list[str] = []
-    with tempfile.TemporaryDirectory() as tmp:
-        sweep = Path(tmp) / "sweep.h5"
-        horseleg("sweep", mech, "--l3", "min,avg,max", "--analysis", "inverse", "-o", str(sweep))
-        summary = json.loads(horseleg("summary", str(sweep), "--json"))
-        runs = {r["parameters"]["L3_level"]: r for r in summary["runs"]}
-        classify = json.loads(horseleg("classify", mech, "--json"))
-        levels = {k: r["parameters"]["L3"] for k, r in runs.items()}
-        fine = Path(tmp) / "fine.h5"
-        k = _file_units_per_metre(mech)  # --l3 numbers are in the file's units
-        horseleg("sweep", mech, "--l3", f"{levels['min'] * k:.9g}:{levels['max'] * k:.9g}:7", "-o", str(fine))
-        fine_runs = json.loads(horseleg("summary", str(fine), "--json"))["runs"]
-        qual = qualitative(sweep, runs["avg"]["name"], runs["avg"]["metrics"])
-        out = ROOT / args.output
-        figdir = out.parent / "figures" / out.stem
-        figdir.mkdir(parents=True, exist_ok=True)
-        figs, fig_cmds = {}, []
-        for name, (kind, sel, caption) in FIGURES.items():
-            path = figdir / f"{name}.png"
-            picked = [a for r in sel for a in ("--run", r)]
-            horseleg("plot", str(sweep), "--kind", kind, *picked, "-o", str(path), "--force")
-            figs[name] = f"![{caption}]({path.relative_to(out.parent).as_posix()})"
-            shown = path.relative_to(ROOT).as_posix() if path.is_relative_to(ROOT) else str(path)
-            fig_cmds.append(" ".join(["horseleg plot s.h5 --kind", kind, *picked, "-o", shown]))
-        # the depth bound, and where stance must fall for the torque sign
-        bound = horse_leg_tool(mech, Path(tmp) / "bound.json", "reconstruct_horse_leg.py", "--depth-bound")
-        window = horse_leg_tool(mech, Path(tmp) / "window.json", "horse_leg_screens.py", "torque-window")
-
-    now = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
-    version = horseleg("--version").strip()
-    lines += [
-        "# Reproduction of the paper's figures",
-        "",
-        f"Generated by `tools/make_reproduction_report.py` on {now} with {version}, from real runs of "
-        f"`{mech}`. Do not edit by hand: rerun the script.",
-        "",
-        "Commands behind every number below:",
-        "",
-        "```sh",
-        f"horseleg sweep {mech} --l3 min,avg,max --analysis inverse -o s.h5",
-        "horseleg summary s.h5 --json",
-        f"horseleg classify {mech} --json",
-        *fig_cmds,
-        "```",
-        "",
-        f"Ground rule (one rule for every run of the file): `{summary['ground_rule']}`. Metrics are taken over "
-        "the last crank period [t_end − T, t_end), T = π s.",
-        "",
-        "L3 levels used: " + ", ".join(f"{k} = {v:.4f} m" for k, v in levels.items()) + ".",
-        "",
-        figs["fig2c_mechanism"],
-        "",
-        "## Gait figures (paper §IV-B, Fig. 5)",
-        "",
-        figs["fig5_metrics"],
-        "",
-        figs["fig6a_trajectory"],
-        "",
-        "| quantity | L3 | paper | ours | difference | target | met |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for lv in ("min", "avg", "max"):
-        m = runs[lv]["metrics"]
-        d = m["duty_factor"] - PAPER_DUTY[lv]
-        lines.append(
-            f"| duty factor | {lv} | {PAPER_DUTY[lv]:.4f} | {m['duty_factor']:.4f} | {d:+.4f} | ±{DUTY_TOL} | "
-            f"{yes(abs(d) <= DUTY_TOL)} |"
-        )
-    for lv in ("min", "avg", "max"):
-        m = runs[lv]["metrics"]
-        d = m["depth_below_pivot"] - PAPER_DEPTH[lv]
-        rel = d / PAPER_DEPTH[lv]
-        lines.append(
-            f"| depth below O2 (m) | {lv} | {PAPER_DEPTH[lv]:.4f} | {m['depth_below_pivot']:.4f} | "
-            f"{d:+.4f} ({rel:+.1%}) | ±10 % | {yes(abs(rel) <= DEPTH_TOL)} |"
-        )
-    mx = runs["max"]["metrics"]
-    stride, duty = mx["stride_length"], mx["duty_factor"]
-    walk = stride / (duty * mx["period"]) if duty > 0 else float("nan")
-    lines += [
-        "",
-        "**Minimum velocity, 1.08 m/s at the maximum L3.** The paper does not say which velocity. Read as the "
-        "toe's minimum speed it cannot be right for a leg of this size at ω = 2 rad/s (that needs a path of "
-        "at least 3.4 m per cycle), so we print the candidates and compare none of them as a target:",
-        "",
-        "| reading (max L3) | value (m/s) | vs 1.08 m/s |",
-        "|---|---|---|",
-        f"| toe speed, minimum over the cycle | {mx['foot_speed_min']:.4f} | {mx['foot_speed_min'] - PAPER_MIN_SPEED:+.3f} |",
-        f"| toe speed, maximum over the cycle | {mx['foot_speed_max']:.4f} | {mx['foot_speed_max'] - PAPER_MIN_SPEED:+.3f} |",
-        f"| walking speed stride / (duty · T) | {walk:.4f} | {walk - PAPER_MIN_SPEED:+.3f} |",
-        "",
-        "Other figures per level:",
-        "",
-        "| L3 | step height (m) | stride (m) | toe speed min / max (m/s) | max accel (m/s²) | crank peak effort (N m) | mean positive power (W) |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for lv in ("min", "avg", "max"):
-        m = runs[lv]["metrics"]
-        c = m["drivers"]["crank"]
-        lines.append(
-            f"| {lv} | {m['step_height']:.4f} | {m['stride_length']:.4f} | {m['foot_speed_min']:.4f} / "
-            f"{m['foot_speed_max']:.4f} | {m['foot_acceleration_max']:.3f} | {c['effort_peak']:.4f} | "
-            f"{c['power_mean_positive']:.4f} |"
-        )
-
-    lines += [
-        "",
-        "## Table 2: sub-loops",
-        "",
-        figs["fig4_loops"],
-        "",
-        "| loop | angle | L3 | paper (deg) | ours (deg) | difference lo / hi | met (±5°) |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    loops = {lp["name"]: lp for lp in classify["loops"]}
-    for name, angles in TABLE2.items():
-        lp = loops.get(name)
-        for ang, per in angles.items():
-            for lv, (plo, phi) in per.items():
-                if lp is None or not (lp.get("ranges") or {}).get(lv):
-                    lines.append(f"| {name} | {ang} | {lv} | {plo}–{phi} | – | – | **no** |")
-                    continue
-                lo, hi = lp["ranges"][lv][f"{ang}_deg"]
-                dlo, dhi = lo - plo, hi - phi
-                lines.append(
-                    f"| {name} | {ang} | {lv} | {plo}–{phi} | {lo:.1f}–{hi:.1f} | {dlo:+.1f} / {dhi:+.1f} | "
-                    f"{yes(max(abs(dlo), abs(dhi)) <= ANGLE_TOL)} |"
-                )
-    lines += ["", "| loop | paper type / label / transmission | ours | met |", "|---|---|---|---|"]
-    for name, (ptype, plabel, plinear) in TABLE2_TYPES.items():
-        lp = loops.get(name)
-        if lp is None:
-            lines.append(
-                f"| {name} | {ptype} / {plabel} / {'linear' if plinear else 'non-linear'} | missing | **no** |"
-            )
-            continue
-        tr = lp.get("transmission") or {}
-        ok = lp["type"] == ptype and lp["label"] == plabel and bool(tr.get("linear")) == plinear
-        lines.append(
-            f"| {name} | {ptype} / {plabel} / {'linear' if plinear else 'non-linear'} | {lp['type']} / "
-            f"{lp['label']} / {'linear' if tr.get('linear') else 'non-linear'} (index "
-            f"{tr.get('linearity_index', float('nan')):.3g}, k = {tr.get('k', float('nan')):.3g}) | {yes(ok)} |"
-        )
-
-    lines += ["", "## Qualitative findings (L3 = avg)", "", figs["fig6bc_kinematics"], "", figs["fig6d_torque"], "",
-              "| finding | holds | evidence |", "|---|---|---|"]
-    lines += [f"| {what} | {yes(ok)} | {why} |" for what, ok, why in qual]
-    heights = [r["metrics"]["step_height"] for r in fine_runs]
-    depths = [r["metrics"]["depth_below_pivot"] for r in fine_runs]
-    Ls = [r["parameters"]["L3"] for r in fine_runs]
-    mono_h = all(b > a for a, b in zip(heights, heights[1:], strict=False))
-    mono_d = all(b > a for a, b in zip(depths, depths[1:], strict=False))
-    lines.append(
-        f"| step height increases with L3 | {yes(mono_h)} | "
-        + ", ".join(f"{h:.4f}" for h in heights)
-        + f" m at L3 = {Ls[0]:.4f} … {Ls[-1]:.4f} m |"
-    )
-    lines.append(
-        f"| depth below O2 increases with L3 | {yes(mono_d)} | " + ", ".join(f"{d:.4f}" for d in depths) + " m |"
-    )
-
-    misses = [ln for ln in lines if "**no**" in ln]
-    lines += ["", "## Misses", ""]
-    if misses:
-        lines += [
-            f"{len(misses)} rows above miss their target; see `docs/horse_leg_model.md` for why the "
-            "reconstruction gives way where it does."
-        ]
-    if bound and any("depth below O2 (m)" in ln for ln in misses):
+def explain_horse_leg(d: dict, missed: list[str]) -> list[str]:
+    """horse_leg.yaml's misses, explained by its tools' screens (empty for another file)."""
+    lines = []
+    bound, window = d["bound"], d["window"]
+    if bound and any(m.startswith("gait: depth") for m in missed):
         rows = {"relaxed": "w, v free", "physical": "long tibia, hock and fetlock never below the toe's lowest point"}
         lines += [
             "",
@@ -342,7 +350,7 @@ def main() -> None:
             r = bound[key]
             lines.append(f"| {key}: {what} | {100 * r['worst_relative_error']:.1f} % | "
                          + " / ".join(f"{v:.3f}" for v in r["depths_m"]) + " |")
-    if window and any("crank torque positive in swing" in ln for ln in misses):
+    if window and any("crank torque positive in swing" in m for m in missed):
         lines += [
             "",
             "**Why the torque sign fails** (`tools/horse_leg_screens.py torque-window`). The bodies that Table 2's "
@@ -363,11 +371,77 @@ def main() -> None:
         lines += ["", "The stance mean of the whole torque under other mass models (N m, min / avg / max): " + "; ".join(
             f"{name}: " + " / ".join(f"{v:+.3f}" for v in m.values()) for name, m in window["mass_models"].items()
         ) + "."]
-    if not misses:
-        lines += ["None: every target above is met."]
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text("\n".join(lines) + "\n")
-    print(f"wrote {out} ({len(misses)} misses)")
+    return lines
+
+
+def build(data: dict[str, dict], *, now: str, version: str) -> tuple[list[str], dict[str, dict[str, list[str]]]]:
+    """The report's lines, and each model's misses."""
+    models = list(data)
+    t2_rows, t2_why = table2_rows(data)
+    sections = {
+        "gait": gait_rows(data),
+        "Table 2 ranges": t2_rows,
+        "Table 2 types": type_rows(data),
+        "findings": qualitative_rows(data),
+    }
+    missed = {m: misses(sections, m) for m in models}
+    known = [m for m in models if m in MODEL_DOCS]
+    lines = [
+        "# Reproduction of the paper's figures, both horse models",
+        "",
+        f"Generated by `tools/make_reproduction_report.py` (`make report`) on {now} with {version}, from real runs "
+        "of " + " and ".join(f"`{data[m]['mech']}`" for m in models) + ". Do not edit by hand: rerun the script.",
+        "",
+    ]
+    if known:
+        lines += ["The repository ships two reconstructions of the paper's horse hind limb, and each gives up "
+                  "something the other keeps:", ""]
+        lines += [f"- **`{m}`** ([{MODEL_DOCS[m][0]}]({MODEL_DOCS[m][0]})): {MODEL_DOCS[m][1]}." for m in known]
+        lines += ["", "Every table below has the paper's value and one column per model, with the difference "
+                  "to the paper in brackets and whether it meets the target; every figure is shown for both.", ""]
+    lines += ["Commands behind every number below (per model; `s.h5` is that model's sweep):", "", "```sh"]
+    for m in models:
+        mech = data[m]["mech"]
+        lines += [f"# {m}", f"horseleg sweep {mech} --l3 min,avg,max --analysis inverse -o s.h5",
+                  "horseleg summary s.h5 --json", f"horseleg classify {mech} --json", *data[m]["fig_cmds"]]
+    lines += ["```", "", "Metrics are taken over the last crank period [t_end − T, t_end), T = π s. Per model:", ""]
+    for m in models:
+        d = data[m]
+        lines.append(f"- `{m}`: ground rule `{d['summary']['ground_rule']}`; L3 levels "
+                     + ", ".join(f"{k} = {v:.4f} m" for k, v in d["levels"].items()) + ".")
+    lines += ["", "## The linkage (Fig. 2c)", "", *figure_rows(data, models, "fig2c_mechanism"),
+              "", "## Gait figures (paper §IV-B, Fig. 5)", "",
+              *figure_rows(data, models, "fig5_metrics"), "", *figure_rows(data, models, "fig6a_trajectory"), "",
+              *render(["quantity", "L3", "paper", "target"], sections["gait"], models), "",
+              "**Minimum velocity, 1.08 m/s at the maximum L3.** The paper does not say which velocity. Read as "
+              "the toe's minimum speed it cannot be right for a leg of this size at ω = 2 rad/s (that needs a path "
+              "of at least 3.4 m per cycle), so we print the candidates at the maximum L3 and compare none of them "
+              "as a target:", "",
+              *render(["reading (max L3, m/s)", "paper"], speed_rows(data), models), "",
+              "Other figures per level (the paper plots them without a number):", "",
+              *render(["quantity", "L3", "paper"], other_rows(data), models), "",
+              "## Table 2: sub-loops", "", *figure_rows(data, models, "fig4_loops"), "",
+              f"Angle ranges from `horseleg classify`, in degrees; the target is ±{ANGLE_TOL:g}° at both ends.", "",
+              *render(["loop", "angle", "L3", "paper (deg)"], t2_rows, models)]
+    if t2_why:
+        lines += ["", *(f"- {w}" for w in t2_why)]
+    lines += ["", *render(["loop", "paper type / label / transmission"], sections["Table 2 types"], models), "",
+              "## Qualitative findings (L3 = avg; monotonicity over 7 lengths)", "",
+              *figure_rows(data, models, "fig6bc_kinematics"), "", *figure_rows(data, models, "fig6d_torque"), "",
+              *render(["finding", "paper"], sections["findings"], models), "", "## Misses", ""]
+    for m in models:
+        doc = MODEL_DOCS.get(m, (None,))[0]
+        flat = [f"{section}: {x}" for section, xs in missed[m].items() for x in xs]
+        lines += [f"### `{m}`: {len(flat)} rows miss their target", ""]
+        if flat:
+            lines += [f"- {section} ({len(xs)}): {'; '.join(xs)}" for section, xs in missed[m].items()]
+            if doc:
+                lines += ["", f"See [{doc}]({doc}) for why this model gives way where it does."]
+            lines += explain_horse_leg(data[m], flat)
+        else:
+            lines += ["None: every target above is met."]
+        lines.append("")
+    return lines, missed
 
 
 def horse_leg_tool(mech: str, out: Path, script: str, *args: str) -> dict | None:
@@ -385,6 +459,30 @@ def _file_units_per_metre(mech: str) -> float:
 
     data = yaml.safe_load((ROOT / mech).read_text())
     return {"m": 1.0, "cm": 100.0, "mm": 1000.0}[(data.get("units") or {}).get("length", "m")]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--mechanism", action="append", help="a mechanism file (repeat; default: both horse models)")
+    ap.add_argument("--output", default="docs/reproduction.md")
+    args = ap.parse_args()
+    mechs = args.mechanism or list(DEFAULT_MECHANISMS)
+    out = ROOT / args.output
+    figroot = out.parent / "figures" / out.stem
+    data = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for mech in mechs:
+            model = Path(mech).stem
+            print(f"{model}: running {mech}", file=sys.stderr, flush=True)
+            data[model] = collect(mech, Path(tmp) / model, figroot / model, out.parent)
+    for stale in figroot.glob("*.png"):  # the one-model layout put the figures here
+        stale.unlink()
+    now = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    lines, missed = build(data, now=now, version=horseleg("--version").strip())
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text("\n".join(lines).rstrip("\n") + "\n")
+    print(f"wrote {out} (rows missed: " + ", ".join(f"{m} {sum(map(len, x.values()))}" for m, x in missed.items())
+          + ")")
 
 
 if __name__ == "__main__":
