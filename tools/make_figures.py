@@ -31,6 +31,8 @@ KINDS = ("mechanism", "trajectory", "kinematics", "torque", "loops", "metrics")
 # name, mechanism file, the run command and its options (-o NAME.h5 is added), the run to animate or None
 GALLERY: list[tuple[str, str, list[str], str | None]] = [
     ("horse_leg", "mechanisms/horse_leg.yaml", ["sweep", "--l3", "min,avg,max", "--analysis", "inverse"], "L3=avg"),
+    ("horse_leg_gait", "mechanisms/horse_leg_gait.yaml", ["sweep", "--l3", "min,avg,max", "--analysis", "inverse"],
+     "L3=avg"),
     ("theo_jansen", "mechanisms/theo_jansen.yaml", ["simulate", "--analysis", "inverse"], "0"),
     ("klann", "mechanisms/klann.yaml", ["simulate", "--analysis", "inverse"], None),
     ("fourbar_crank_rocker", "mechanisms/fourbar_crank_rocker.yaml", ["simulate", "--analysis", "inverse"], None),
