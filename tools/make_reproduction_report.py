@@ -256,14 +256,18 @@ def qualitative_rows(data: dict[str, dict]) -> list[Row]:
         rise, drop = m.get("speed_rise_before_touchdown"), m.get("speed_drop_after_touchdown")
         rel = m.get("t_accel_max_rel_touchdown")
         sw, st = crank.get("effort_mean_swing"), crank.get("effort_mean_stance")
-        if not m.get("stance") or None in (rise, drop, rel, sw, st):
+        if not m.get("stance") or any(x is None for x in (rise, drop, rel, sw, st)):
             return [(False, "no stance phase")] * 4
         return [
-            (rise > 0, f"`speed_rise_before_touchdown` {rise:+.3g} m/s²"),
+            (rise > 0, f"`speed_rise_before_touchdown` {rise:+.3g} m/s² (the mean over the last 20 % of the swing"
+             + ("" if (peak := m.get("t_speed_max_rel_touchdown")) is None
+                else f"; the top speed of the cycle is at {peak:+.3f} s from touchdown") + ")"),
             (drop > 0, f"`speed_drop_after_touchdown` {drop:+.3g} m/s²"),
             (-T / 4 <= rel < 0,
-             f"max {m['foot_acceleration_max']:.3g} m/s² at {rel:+.3f} s from touchdown (T/4 = {T / 4:.3f} s)"),
-            (sw > 0 and st < 0, f"mean effort in swing {sw:+.4g}, in stance {st:+.4g} N m"),
+             f"max {m['foot_acceleration_max']:.3g} m/s² at {rel:+.3f} s from touchdown (within T/4 = {T / 4:.3f} s "
+             "before it counts as just before)"),
+            (sw > 0 and st < 0, f"time-mean crank effort in swing {sw:+.4g}, in stance {st:+.4g} N m "
+             f"(peak {crank.get('effort_peak', math.nan):.3g} N m)"),
         ]
 
     names = ["toe speed rises before touchdown", "toe speed drops after touchdown",
