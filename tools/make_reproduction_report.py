@@ -35,6 +35,7 @@ import argparse
 import datetime as dt
 import json
 import math
+import os
 import shutil
 import subprocess
 import sys
@@ -378,7 +379,44 @@ def explain_horse_leg(d: dict, missed: list[str]) -> list[str]:
     return lines
 
 
-def build(data: dict[str, dict], *, now: str, version: str) -> tuple[list[str], dict[str, dict[str, list[str]]]]:
+FRONT = ROOT / "docs" / "figures" / "reproduction" / "front"  # tools/tradeoff_front.py writes it (minutes of fits)
+
+
+def front_section(out_dir: Path, front: Path = FRONT) -> list[str]:
+    """The trade-off between Table 2 and the gait figures, from the cached front of fits; nothing if
+    it has not been made."""
+    cache = front / "tradeoff_front.json"
+    if not cache.exists():
+        return []
+    data = json.loads(cache.read_text())
+    rel = Path(os.path.relpath(front / "tradeoff_front.png", out_dir)).as_posix()
+    lines = ["## The trade-off: Table 2 against the gait figures", "",
+             "No geometry of either topology gives Table 2 and the paper's depths and duty factors together. "
+             "The front below is `horseleg fit` of `horse_leg.yaml` with its own targets file, every Table 2 "
+             "target weighted w (the gait targets keep weight 1), the lower leg searched by differential "
+             "evolution around the shipped design; every point, and both shipped models, scored by `horseleg "
+             "check` with the same targets (`tools/tradeoff_front.py`, about 10 minutes; this report reads its "
+             "cached result). x: the worst Table 2 range end off the paper; y: the root mean square of the six "
+             "depth and duty-factor residuals, in tolerances (1 = at the tolerance).", "",
+             f"![Table 2 against the gait figures]({rel})", "",
+             "| fit or model | worst Table 2 end (deg) | gait RMS (tolerances) | depths min / avg / max (m) "
+             "| duty factors min / avg / max | findings held |", "|---|---|---|---|---|---|"]
+
+    def row(name: str, r: dict) -> str:
+        return (f"| {name} | {r['table2_worst_deg']:.1f} | {r['gait_rms']:.2f} | "
+                + " / ".join(f"{x:.3f}" for x in r["depths"]) + " | "
+                + " / ".join(f"{x:.3f}" for x in r["duty_factors"]) + f" | {r['findings_held']} of {r['findings']} |")
+
+    lines += [row(f"fit, Table 2 weight w = {float(w):g}", r)
+              for w, r in sorted(data["weights"].items(), key=lambda kv: float(kv[0]))]
+    lines += [row(name, r) for name, r in data["models"].items()]
+    lines += ["", "The paper: depths 0.073 / 0.1924 / 0.281 m, duty factors 0.1782 / 0.227 / 0.3267, five findings.",
+              ""]
+    return lines
+
+
+def build(data: dict[str, dict], *, now: str, version: str,
+          out_dir: Path = ROOT / "docs") -> tuple[list[str], dict[str, dict[str, list[str]]]]:
     """The report's lines, and each model's misses."""
     models = list(data)
     t2_rows, t2_why = table2_rows(data)
@@ -432,7 +470,9 @@ def build(data: dict[str, dict], *, now: str, version: str) -> tuple[list[str], 
     lines += ["", *render(["loop", "paper type / label / transmission"], sections["Table 2 types"], models), "",
               "## Qualitative findings (L3 = avg; monotonicity over 7 lengths)", "",
               *figure_rows(data, models, "fig6bc_kinematics"), "", *figure_rows(data, models, "fig6d_torque"), "",
-              *render(["finding", "paper"], sections["findings"], models), "", "## Misses", ""]
+              *render(["finding", "paper"], sections["findings"], models), ""]
+    lines += front_section(out_dir)
+    lines += ["## Misses", ""]
     for m in models:
         doc = MODEL_DOCS.get(m, (None,))[0]
         flat = [f"{section}: {x}" for section, xs in missed[m].items() for x in xs]
@@ -482,7 +522,7 @@ def main() -> None:
     for stale in figroot.glob("*.png"):  # the one-model layout put the figures here
         stale.unlink()
     now = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
-    lines, missed = build(data, now=now, version=horseleg("--version").strip())
+    lines, missed = build(data, now=now, version=horseleg("--version").strip(), out_dir=out.parent)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines).rstrip("\n") + "\n")
     print(f"wrote {out} (rows missed: " + ", ".join(f"{m} {sum(map(len, x.values()))}" for m, x in missed.items())

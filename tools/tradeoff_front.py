@@ -2,7 +2,7 @@
 with different weights (docs/reproduction.md shows the plot).
 
     .venv/bin/python tools/tradeoff_front.py            # refit every weight (~10 min on two cores), then plot
-    .venv/bin/python tools/tradeoff_front.py --plot     # plot from the cached docs/figures/reproduction/tradeoff_front.json
+    .venv/bin/python tools/tradeoff_front.py --plot     # plot from the cache, docs/figures/reproduction/front/
 
 Each point of the front is `horseleg fit mechanisms/horse_leg.yaml` with the Table-2-faithful
 model's own targets file, every Table 2 target's weight set to one value w (the gait targets keep
@@ -16,7 +16,9 @@ model, whose fields differ but whose five loops and metrics have the same names,
   L3 levels, each in units of its tolerance (10 % of a depth, 0.03 of a duty factor): 1 is "at the
   tolerance".
 
-A geometry that gave both would sit near the origin; none does.
+A geometry that gave both would sit near the origin; none does. Differential evolution with a small
+budget does not find each weight's best design (a smaller weight can end with a worse gait), so
+the plot joins only the points no other point beats on both axes.
 """
 
 from __future__ import annotations
@@ -34,8 +36,8 @@ import yaml
 ROOT = Path(__file__).resolve().parent.parent
 HORSELEG = Path(sys.executable).with_name("horseleg")
 TARGETS = ROOT / "mechanisms" / "targets" / "horse_leg.targets.yaml"
-CACHE = ROOT / "docs" / "figures" / "reproduction" / "tradeoff_front.json"
-FIGURE = ROOT / "docs" / "figures" / "reproduction" / "tradeoff_front.png"
+CACHE = ROOT / "docs" / "figures" / "reproduction" / "front" / "tradeoff_front.json"
+FIGURE = ROOT / "docs" / "figures" / "reproduction" / "front" / "tradeoff_front.png"
 WEIGHTS = (0.0, 0.05, 0.25, 1.0, 4.0, 16.0)  # the shipped file's Table 2 weight is 4
 MODELS = {"horse_leg.yaml (shipped, Table 2 first)": "mechanisms/horse_leg.yaml",
           "horse_leg_gait.yaml (shipped, leg-shaped)": "mechanisms/horse_leg_gait.yaml"}
@@ -96,22 +98,33 @@ def plot(data: dict, path: Path) -> None:
     ws = sorted(data["weights"], key=float)
     xs = [data["weights"][w]["table2_worst_deg"] for w in ws]
     ys = [data["weights"][w]["gait_rms"] for w in ws]
-    ax.plot(xs, ys, "o-", color="tab:blue", label="horseleg fit of horse_leg.yaml, Table 2 weight w")
+    ax.plot(xs, ys, "o", color="tab:blue", label="horseleg fit of horse_leg.yaml, Table 2 weight w")
+    shipped = next(iter(data["models"].values()))  # the Table-2 model: the same topology as the fits
+    pts = sorted({(x, y) for x, y in zip(xs, ys, strict=True)} | {(shipped["table2_worst_deg"], shipped["gait_rms"])})
+    front = [pt for pt in pts if not any(q[0] <= pt[0] and q[1] <= pt[1] and q != pt for q in pts)]
+    ax.plot(*zip(*front, strict=True), "-", color="tab:blue", lw=1, alpha=0.6,
+            label="the front: no point better in both")
+    groups: dict[tuple[float, float], list[str]] = {}  # fits that ended at the same design share a label
     for w, x, y in zip(ws, xs, ys, strict=True):
-        held = data["weights"][w]
-        ax.annotate(f"w = {float(w):g} ({held['findings_held']}/{held['findings']} findings)", (x, y),
-                    textcoords="offset points", xytext=(6, 4), fontsize=8)
+        groups.setdefault((round(x, 6), round(y, 6)), []).append(w)
+    for i, ((x, y), group) in enumerate(sorted(groups.items())):
+        held = data["weights"][group[0]]
+        ax.annotate(f"w = {', '.join(f'{float(w):g}' for w in group)} ({held['findings_held']}/{held['findings']} "
+                    "findings)", (x, y), textcoords="offset points", xytext=(6, 6 if i % 2 else -12), fontsize=8)
     for (label, m), marker, colour in zip(data["models"].items(), ("s", "D"), ("black", "tab:red"), strict=True):
         ax.plot([m["table2_worst_deg"]], [m["gait_rms"]], marker, color=colour, ms=8, linestyle="none",
                 label=f"{label}: {m['findings_held']}/{m['findings']} findings")
     ax.axvline(5.0, color="0.6", lw=0.8, ls="--")
     ax.axhline(1.0, color="0.6", lw=0.8, ls="--")
-    ax.text(5.0, ax.get_ylim()[0], " Table 2 tolerance (5 deg)", fontsize=7, color="0.4", va="bottom")
-    ax.set_xscale("symlog", linthresh=5.0)
+    ax.set_xscale("log")
+    ax.set_xlim(1.0, 400.0)
+    ax.set_ylim(0.0, None)
+    ax.text(5.0, 0.1, " Table 2 tolerance (5 deg)", fontsize=7, color="0.4", va="bottom")
+    ax.text(1.05, 1.0, "gait at its tolerance", fontsize=7, color="0.4", va="bottom")
     ax.set_xlabel("worst Table 2 range end off the paper [deg]")
     ax.set_ylabel("gait residual: RMS of depth and duty-factor errors [tolerances]")
     ax.set_title("Table 2 against the gait figures: no geometry gives both")
-    ax.legend(fontsize=7, loc="upper right")
+    ax.legend(fontsize=7, loc="upper left")
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp.png")
     fig.savefig(tmp, dpi=110)
