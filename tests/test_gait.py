@@ -424,6 +424,18 @@ def test_duty_factor_in_unit_interval_and_monotone_in_tolerance(coeffs, n, f1, f
         assert t[-1] - 1.0 - 1e-9 <= td <= t[-1] + 1e-9 and t[-1] - 1.0 - 1e-9 <= lo <= t[-1] + 1e-9
 
 
+def test_a_stance_that_leaves_no_swing_has_no_speed_rise_rather_than_a_division_by_zero():
+    """Hypothesis found it: at a tolerance of the whole step height every sample is in stance, but
+    the interval does not start at the window's edge, so the stance is one interval of length T and
+    the swing before it has no duration. The rise over 20 % of nothing is None, not a crash."""
+    t, pos = fourier_path([(0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (1.0, 3.0)], 34)
+    h = float(np.ptp(pos[:, 1]))
+    m = gait_metrics(t, pos, period=1.0, rule=absolute(1.0 * h))
+    assert m.duty_factor == pytest.approx(1.0)
+    assert m.speed_rise_before_touchdown is None or math.isfinite(m.speed_rise_before_touchdown)
+    assert m.speed_drop_after_touchdown is None or math.isfinite(m.speed_drop_after_touchdown)
+
+
 @settings(max_examples=40, deadline=None)
 @given(coeffs=fourier, shift=st.floats(0, 1), frac=st.floats(0.02, 0.5))
 def test_time_shift_leaves_duty_factor_unchanged(coeffs, shift, frac):

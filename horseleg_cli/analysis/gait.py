@@ -438,11 +438,7 @@ def gait_metrics(time, position, velocity=None, acceleration=None, *, period: fl
     def rel(i: int, events: list[float]) -> float | None:
         return _nearest_offset(float(tau[i]), events, T)
 
-    rise = drop = None
-    if touchdowns:
-        td, t_st, t_sw = _main_stance(loop_intervals, T)
-        rise = (_loop_value(tau, speed, T, td) - _loop_value(tau, speed, T, td - 0.2 * t_sw)) / (0.2 * t_sw)
-        drop = (_loop_value(tau, speed, T, td) - _loop_value(tau, speed, T, td + 0.2 * t_st)) / (0.2 * t_st)
+    rise, drop = _speed_change_at_touchdown(tau, speed, T, loop_intervals) if touchdowns else (None, None)
 
     return GaitMetrics(
         duty_factor=float(duty),
@@ -479,6 +475,18 @@ def _main_stance(intervals: list[list[float]], T: float) -> tuple[float, float, 
     before = intervals[k - 1][1]  # the previous interval's lift-off (itself when there is one)
     swing = (td - before) % T
     return td, durations[k], swing if swing > 0 else T - durations[k]
+
+
+def _speed_change_at_touchdown(tau: np.ndarray, speed: np.ndarray, T: float,
+                               intervals: list[list[float]]) -> tuple[float | None, float | None]:
+    """(rise, drop): the mean d|v|/dt over the last 20 % of the swing before the main touchdown, and
+    the mean -d|v|/dt over the first 20 % of the stance after it. None where that phase has no
+    duration (a stance of one instant, or one that leaves no swing): there is nothing to average."""
+    td, t_st, t_sw = _main_stance(intervals, T)
+    at_td = _loop_value(tau, speed, T, td)
+    rise = (at_td - _loop_value(tau, speed, T, td - 0.2 * t_sw)) / (0.2 * t_sw) if t_sw > 0 else None
+    drop = (at_td - _loop_value(tau, speed, T, td + 0.2 * t_st)) / (0.2 * t_st) if t_st > 0 else None
+    return rise, drop
 
 
 def _loop_value(tau: np.ndarray, f: np.ndarray, T: float, t: float) -> float:
