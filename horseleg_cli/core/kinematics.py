@@ -147,18 +147,24 @@ class _Pose:
         return self.kernels.gamma().copy()
 
 
+CACHED_MODELS = 8  # models whose evaluators a thread keeps: a sweep group or a fit's levels share one
+
+
 def _cached(store: threading.local, model, make):
-    """make(model), kept per model (while it lives) and per thread in `store`."""
+    """make(model), kept per thread in `store` for the CACHED_MODELS models used last. The value
+    holds its model, so a weak reference alone would never let it go: a fit compiles a model per
+    candidate, and an unbounded cache kept every one of them (4.8 GB a worker after 8 minutes)."""
     cache = getattr(store, "cache", None)
     if cache is None:
         cache = store.cache = {}
-    entry = cache.get(id(model))
+    entry = cache.pop(id(model), None)
     if entry is not None and entry[0]() is model:
+        cache[id(model)] = entry  # the most recent last
         return entry[1]
-    for key in [k for k, (ref, _) in cache.items() if ref() is None]:
-        del cache[key]
     value = make(model)
     cache[id(model)] = (weakref.ref(model), value)
+    while len(cache) > CACHED_MODELS:
+        del cache[next(iter(cache))]
     return value
 
 
