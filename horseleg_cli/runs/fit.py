@@ -672,6 +672,7 @@ def _run_stage(i: int, stage: StagePlan, plan: FitPlan, objective: Objective, ev
     if (s.method == "local" or s.polish) and best.candidate.feasible and len(best.candidate.residuals):
         searched = best.candidate
         _polish(ev, s, best, lo, hi, report)
+        _compass(ev, s, best, lo, hi, report)
         result.polished = best.candidate is not searched
     elif s.method == "local" and not best.candidate.feasible:
         result.note = "the stage's start misses the constraints, and a local stage cannot leave it"
@@ -783,6 +784,41 @@ def _polish(ev: Evaluator, s: T.SearchSettings, best: Best, lo: np.ndarray, hi: 
         least_squares(fun, np.clip(best.x, lo, hi), jac=jac, bounds=(lo, hi), x_scale=span, method="trf",
                       max_nfev=10 * s.polish_iterations, ftol=1e-12, xtol=1e-12, gtol=1e-12)
     except (BudgetSpent, _PolishDone):
+        pass
+
+
+COMPASS_START, COMPASS_END, COMPASS_MAX = 1e-3, 1e-6, 0.1  # compass steps, as fractions of each range
+
+
+def _compass(ev: Evaluator, s: T.SearchSettings, best: Best, lo: np.ndarray, hi: np.ndarray, report) -> None:
+    """A compass search from the best feasible candidate: each batch tries every free parameter one
+    step up and one step down (2 n candidates, evaluated together, so across processes with
+    --jobs); the best feasible improvement is taken and the step doubled, or, with none, the step
+    quartered, until it falls below COMPASS_END of the range or `compass_steps` batches are spent.
+    It needs no gradient, so it gets on where least squares stalls on residuals that jump (a
+    stance set or an argmax that changes at a sample) or next to the edge of the feasible region,
+    and on a smooth problem least squares has solved it costs a few batches and moves nothing."""
+    span = hi - lo
+    step = COMPASS_START
+    n = len(lo)
+    try:
+        for k in range(s.compass_steps):
+            if step < COMPASS_END or not n:
+                return
+            report("polish", k + 1, s.compass_steps)
+            x, before = best.x.copy(), best.candidate
+            trials = []
+            for j in range(n):
+                for sign in (1.0, -1.0):
+                    z = x.copy()
+                    z[j] = min(max(z[j] + sign * step * span[j], lo[j]), hi[j])
+                    if z[j] != x[j]:
+                        trials.append(z)
+            for z, c in zip(trials, ev.map(trials), strict=True):
+                if c.feasible:
+                    best.offer(z, c)
+            step = min(2.0 * step, COMPASS_MAX) if best.candidate is not before else step / 4.0
+    except BudgetSpent:
         pass
 
 

@@ -402,6 +402,11 @@ class SearchSettings(_Strict):
     polish: bool = Field(True, description="global: polish the best candidate by least squares")
     polish_iterations: Count = Field(30, description="least-squares Jacobians at most (each costs "
                                                      "one evaluation per free parameter)")
+    compass_steps: Annotated[int, Field(ge=0, le=1_000_000)] = Field(
+        20, description="after least squares, compass-search batches at most (each costs two evaluations "
+                        "per free parameter; 0: none). Least squares stops where a finite-difference "
+                        "Jacobian points the wrong way (gait metrics jump when a sample enters or leaves "
+                        "stance); the compass search moves one parameter at a time and needs no gradient")
 
 
 class Stage(SearchSettings):

@@ -50,7 +50,11 @@ constraints:
   drivers: {L3: [min, avg, max]}
   conditioning: 1.0e-4  # the shipped leg's smallest is ~7e-4, its median ~1.3e-3 (a toggle is 0)
 
-search: {method: local, polish_iterations: 40}
+# No compass search (compass_steps: 0): with it these targets go on from the shipped design to cost
+# 248.4 in 20 batches and 235.6 in 400 (15 min), by flattening the duty factors' and depths' rise
+# with L3 in exchange for the stance torque; the shipped design keeps the paper's L3 effect on the
+# duty factor (docs/horse_leg_model.md, section 4).
+search: {method: local, polish_iterations: 40, compass_steps: 0}
 
 stages:
   - name: upper  # least squares on the 3-bar and the upper triangle against the rows they fix

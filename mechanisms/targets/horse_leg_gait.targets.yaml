@@ -43,7 +43,7 @@ constraints:
   drivers: {L3: [min, avg, max]}
   conditioning: "10%"
   above_lowest: {points: [A, B, C, D, E, F, H, I, J, K], margin: 0.005}  # no joint below the ground line
-search: {method: local, polish_iterations: 6}
+search: {method: local, polish_iterations: 6, compass_steps: 0}  # as the shipped file was fitted (before fit had a compass search)
 targets:
   - {name: depth min, metric: depth_below_pivot, drivers: {L3: min}, value: 0.073, tolerance: 0.03}
   - {name: duty min, metric: duty_factor, drivers: {L3: min}, gait: {stance_direction: +x}, value: 0.1782, tolerance: 0.03, weight: 3}
