@@ -307,12 +307,14 @@ ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")
 
 
 def test_off_a_terminal_progress_is_plain_lines_on_stderr_and_the_report_on_stdout(tmp_path):
-    """Also: a fitted design that still misses a target is written, and the exit code is 9."""
+    """Also: a fitted design that still misses a target is written, and the exit code is 9; an empty
+    SOURCE_DATE_EPOCH is ignored rather than crashing the import of scipy."""
     t = tmp_path / "t.yaml"
     t.write_text(TINY + "  - {name: too long, metric: stride_length, min: 1.0}\n")
     exe = Path(sys.executable).with_name("horseleg")
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "horseleg_cli"]
     env = {k: v for k, v in os.environ.items() if k not in ("FORCE_COLOR", "HORSELEG_DEBUG")}
+    env["SOURCE_DATE_EPOCH"] = ""  # as some CI images set it: scipy's import (numpy's f2py) must not see it
     res = subprocess.run([*cmd, "fit", str(FOURBAR), "--targets", str(t), "-o", str(tmp_path / "f.yaml")],
                          capture_output=True, text=True, env=env, timeout=300)
     assert res.returncode == ExitCode.TARGET_FAILED, res.stderr

@@ -7,6 +7,7 @@ command may start is bounded by `runs.budget`, whose limits the `--max-*` option
 
 from __future__ import annotations
 
+import os
 import shlex
 import sys
 from pathlib import Path
@@ -798,6 +799,11 @@ def main() -> None:
 
     warnings.showwarning = _show_warning
     interrupts.install()  # SIGTERM and SIGHUP stop the work like Ctrl-C
+    epoch = os.environ.get("SOURCE_DATE_EPOCH")
+    if epoch is not None and not epoch.strip().isdigit():
+        # numpy's f2py, which scipy imports, calls int() on it: an empty one (some CI images set it
+        # so) would crash every command that fits; fit's header ignores a non-integer one anyway
+        del os.environ["SOURCE_DATE_EPOCH"]
     for stream in (sys.stdout, sys.stderr):
         if hasattr(stream, "reconfigure"):
             stream.reconfigure(errors="backslashreplace")  # a file name that is not UTF-8 still prints
