@@ -324,3 +324,28 @@ def test_off_a_terminal_progress_is_plain_lines_on_stderr_and_the_report_on_stdo
     assert progress[0].startswith("fit 1/1 fit: start: best cost") and "done" in progress[-1]
     assert all(line.startswith("fit 1/1") for line in progress) and len(progress) <= 12
     assert (tmp_path / "f.yaml").exists() and re.search(r"too long .* FAIL", res.stdout)
+
+
+KLANN_CRANK = """schema_version: 1
+run: {dt: 0.02}
+parameters:
+  bodies.crank.length: [2.5, 3.5]
+search: {method: local, polish_iterations: 2, compass_steps: 1}
+targets:
+  - {name: stride, metric: stride_length, value: 15.0, tolerance: 0.1}
+"""
+
+
+def test_the_fitted_file_is_drawn_at_its_reference_pose_not_at_t0(tmp_path):
+    """Klann's file draws the patent's pose, the crank at 180 deg, though the crank starts at 0 deg:
+    the fitted file's coordinates are the fitted linkage at 180 deg (they agree with the fitted
+    lengths and the crank pin stays level with its axle, on the -x side)."""
+    (tmp_path / "t.yaml").write_text(KLANN_CRANK)
+    out = tmp_path / "fitted.yaml"
+    rep = fit_json(ROOT / "mechanisms" / "klann.yaml", "--targets", tmp_path / "t.yaml", "-o", out, code=(0, 9))
+    crank = rep["parameters"]["bodies.crank.length"]
+    assert crank != pytest.approx(2.976, abs=1e-3)  # the fit moved it
+    points = yaml.safe_load(out.read_text())["points"]
+    (ax, ay), (px, py) = points["crank_axle"], points["crank_pin"]
+    assert py == pytest.approx(ay, abs=1e-9) and ax - px == pytest.approx(crank, abs=1e-9)
+    assert_points_agree_with_lengths(out, tol=1e-9)

@@ -825,24 +825,31 @@ def _compass(ev: Evaluator, s: T.SearchSettings, best: Best, lo: np.ndarray, hi:
 # ------------------------------------------------------------------------------- the result
 def fitted_body(plan: FitPlan, values: dict[str, float]) -> str:
     """The mechanism text with every fitted number written in place, and the points' coordinates
-    moved to the fitted linkage's pose at t = 0 (where every run starts), so the file draws the
-    linkage it simulates: coordinates left at the start design's pose would disagree with the fitted
-    lengths (they would still only pick the assembly branch, but a reader could not tell)."""
+    moved to the fitted linkage's reference pose, so the file draws the linkage it simulates:
+    coordinates left at the start design's pose would disagree with the fitted lengths (they would
+    still pick the assembly branch, but a reader could not tell)."""
     keys = {p.path: p.key for p in [*plan.free, *plan.tied]}
     body = rewrite_numbers(plan.text, {keys[path]: v for path, v in values.items()}, plan.file)
-    return rewrite_numbers(body, starting_pose(body, plan.file), plan.file)
+    return rewrite_numbers(body, reference_pose(plan.text, body, plan.file), plan.file)
 
 
-def starting_pose(text: str, file: str) -> dict[Path, float]:
-    """Every point coordinate the file writes as a number, at the assembled pose at t = 0, in the
-    file's length unit (a coordinate written otherwise, say as an alias, is left as it is)."""
+def reference_pose(start: str, fitted: str, file: str) -> dict[Path, float]:
+    """Every point coordinate the fitted text writes as a number, at the fitted linkage's reference
+    pose, in the file's length unit (a coordinate written otherwise, say as an alias, is left).
+    The pose keeps each driver where the start's coordinates put it, except a driver whose
+    coordinates sat at its value at t = 0 (a crank drawn at 0 deg, L3 drawn at its level): that one
+    moves to its fitted value at t = 0, so a fitted level stays the level the file is drawn at."""
     from horseleg_cli.core import constraints as C
     from horseleg_cli.core import kinematics as K
 
-    model = compile_model(parse_spec(text, file))
-    q = K.initial_position(model)[None]
-    xy = C.point_kinematics(model, q, np.zeros_like(q), np.zeros_like(q), model.point_body, model.point_local)[0][0]
-    data, smap = load_yaml(text, file)
+    before, model = (compile_model(parse_spec(text, file)) for text in (start, fitted))
+    drawn = C.driver_values(before, before.q_ref[None])[0]
+    at_start = np.isclose(drawn, before.functions.evaluate(0.0)[0][0], rtol=1e-9, atol=1e-12)
+    q, f_ref = K.assemble_reference(model)
+    q = K.continue_drivers(model, q, f_ref, np.where(at_start, model.functions.evaluate(0.0)[0][0], drawn))
+    xy = C.point_kinematics(model, q[None], np.zeros((1, len(q))), np.zeros((1, len(q))), model.point_body,
+                            model.point_local)[0][0]
+    data, smap = load_yaml(fitted, file)
     out = {}
     for i, name in enumerate(model.point_names):
         for k in range(2):
