@@ -1156,6 +1156,18 @@ def test_sweep_table_on_a_pipe_tells_the_runs_apart(set_sweeps, tmp_path):
     assert "\x1b[" not in proc.stdout  # no colour or cursor codes off a terminal
 
 
+def test_tables_on_a_pipe_have_no_trailing_blanks(set_sweeps, tmp_path):
+    """rich pads every line of a table (and a table's title) to the table's width; off a terminal
+    the padding is taken off, so a log or a `diff` of two reports shows only what differs."""
+    for args in (("summary", set_sweeps[0] / "serial.h5"), ("check", ROOT / "mechanisms" / "klann.yaml"),
+                 ("classify", FOURBAR)):
+        proc = run_process(*args, cwd=tmp_path)
+        assert proc.returncode == 0, proc.stderr
+        lines = proc.stdout.splitlines()
+        assert len(lines) > 5 and proc.stdout.endswith("\n")
+        assert [line for line in lines if line != line.rstrip()] == [], args
+
+
 def test_many_runs_get_one_row_each(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     res = invoke("sweep", FOURBAR, "-o", "s.h5", "--set", "bodies.crank.length=0.08:0.1:8", "--t-end", "0.05",

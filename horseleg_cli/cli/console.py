@@ -11,6 +11,7 @@ escapes instead of stopping the program.
 from __future__ import annotations
 
 import functools
+import io
 import json
 import math
 import os
@@ -26,10 +27,40 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, Ti
 from horseleg_cli.errors import ExitCode, HorselegError, printable
 
 
+class _TrimmedStdout(io.TextIOBase):
+    """sys.stdout, looked up at every write (as rich does when it is given no file, so a test's
+    captured stdout is found), with the blanks rich pads a table's lines to its width taken off each
+    line's end: a table read off a pipe or a file has no trailing spaces."""
+
+    def __init__(self) -> None:
+        self._line = ""  # the end of the text written so far, after its last newline
+
+    def write(self, text: str) -> int:
+        *lines, self._line = (self._line + text).split("\n")
+        if lines:
+            sys.stdout.write("".join(line.rstrip(" ") + "\n" for line in lines))
+        return len(text)
+
+    def flush(self) -> None:
+        if self._line:
+            sys.stdout.write(self._line)
+            self._line = ""
+        sys.stdout.flush()
+
+    def isatty(self) -> bool:
+        return sys.stdout.isatty()
+
+    @property
+    def encoding(self) -> str:
+        return getattr(sys.stdout, "encoding", None) or "utf-8"
+
+
 def _console(stderr: bool) -> Console:
     stream = sys.stderr if stderr else sys.stdout
     width = None if stream.isatty() or os.environ.get("COLUMNS") else 120
-    return Console(stderr=stderr, highlight=False, soft_wrap=False, width=width)
+    if stderr:
+        return Console(stderr=True, highlight=False, soft_wrap=False, width=width)
+    return Console(file=_TrimmedStdout(), highlight=False, soft_wrap=False, width=width)
 
 
 err = _console(stderr=True)
