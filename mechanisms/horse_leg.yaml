@@ -9,7 +9,8 @@
 #   bodies.hoof.lengths.1, bodies.hoof.lengths.2, bodies.cord_FE.length, bodies.cord_EC.length,
 #   bodies.hoof.lengths.0, bodies.cord_HI.length
 #
-# The horse hind-limb linkage of the paper (seed/000, Figs. 1-2c, Tables 1-2), RECONSTRUCTED
+# The horse hind-limb linkage of the paper "A Proposal of the Kinematic Model of the Horse Leg
+# Musculoskeletal System by Using Closed Linkages" (Figs. 1-2c, Tables 1-2), RECONSTRUCTED
 # with the paper's Table 2 first. The paper publishes no link lengths: every number below was fitted
 # to Table 2's angle ranges, then the paper's findings, then its duty factors and depths, by
 #   horseleg fit mechanisms/horse_leg.yaml --targets mechanisms/targets/horse_leg.targets.yaml -o X.yaml

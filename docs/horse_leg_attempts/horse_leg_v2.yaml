@@ -1,6 +1,7 @@
 # yaml-language-server: $schema=../horseleg.schema.json
 #
-# The horse hind-limb linkage of the paper (seed/000, Figs. 1-2c, Tables 1-2), RECONSTRUCTED (v2).
+# The horse hind-limb linkage of the paper "A Proposal of the Kinematic Model of the Horse Leg
+# Musculoskeletal System by Using Closed Linkages" (Figs. 1-2c, Tables 1-2), RECONSTRUCTED (v2).
 # The paper publishes no link lengths: every number below was fitted by
 #   .venv/bin/python tools/reconstruct_horse_leg.py      (writes this file; --check re-scores it)
 # to the paper's Table 2 angle ranges, qualitative findings, duty factors and depths.
