@@ -33,9 +33,9 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
+import importlib.util
 import json
 import math
-import os
 import shutil
 import subprocess
 import sys
@@ -379,40 +379,12 @@ def explain_horse_leg(d: dict, missed: list[str]) -> list[str]:
     return lines
 
 
-FRONT = ROOT / "docs" / "figures" / "reproduction" / "front"  # tools/tradeoff_front.py writes it (minutes of fits)
-
-
-def front_section(out_dir: Path, front: Path = FRONT) -> list[str]:
-    """The trade-off between Table 2 and the gait figures, from the cached front of fits; nothing if
-    it has not been made."""
-    cache = front / "tradeoff_front.json"
-    if not cache.exists():
-        return []
-    data = json.loads(cache.read_text())
-    rel = Path(os.path.relpath(front / "tradeoff_front.png", out_dir)).as_posix()
-    lines = ["## The trade-off: Table 2 against the gait figures", "",
-             "No geometry of either topology gives Table 2 and the paper's depths and duty factors together. "
-             "The front below is `horseleg fit` of `horse_leg.yaml` with its own targets file, every Table 2 "
-             "target weighted w (the gait targets keep weight 1), the lower leg searched by differential "
-             "evolution around the shipped design; every point, and both shipped models, scored by `horseleg "
-             "check` with the same targets (`tools/tradeoff_front.py`, about 10 minutes; this report reads its "
-             "cached result). x: the worst Table 2 range end off the paper; y: the root mean square of the six "
-             "depth and duty-factor residuals, in tolerances (1 = at the tolerance).", "",
-             f"![Table 2 against the gait figures]({rel})", "",
-             "| fit or model | worst Table 2 end (deg) | gait RMS (tolerances) | depths min / avg / max (m) "
-             "| duty factors min / avg / max | findings held |", "|---|---|---|---|---|---|"]
-
-    def row(name: str, r: dict) -> str:
-        return (f"| {name} | {r['table2_worst_deg']:.1f} | {r['gait_rms']:.2f} | "
-                + " / ".join(f"{x:.3f}" for x in r["depths"]) + " | "
-                + " / ".join(f"{x:.3f}" for x in r["duty_factors"]) + f" | {r['findings_held']} of {r['findings']} |")
-
-    lines += [row(f"fit, Table 2 weight w = {float(w):g}", r)
-              for w, r in sorted(data["weights"].items(), key=lambda kv: float(kv[0]))]
-    lines += [row(name, r) for name, r in data["models"].items()]
-    lines += ["", "The paper: depths 0.073 / 0.1924 / 0.281 m, duty factors 0.1782 / 0.227 / 0.3267, five findings.",
-              ""]
-    return lines
+def _front():
+    """tools/tradeoff_front.py, which owns the trade-off front's cached result and its figure."""
+    spec = importlib.util.spec_from_file_location("tradeoff_front", ROOT / "tools" / "tradeoff_front.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def build(data: dict[str, dict], *, now: str, version: str,
@@ -471,7 +443,7 @@ def build(data: dict[str, dict], *, now: str, version: str,
               "## Qualitative findings (L3 = avg; monotonicity over 7 lengths)", "",
               *figure_rows(data, models, "fig6bc_kinematics"), "", *figure_rows(data, models, "fig6d_torque"), "",
               *render(["finding", "paper"], sections["findings"], models), ""]
-    lines += front_section(out_dir)
+    lines += _front().report_section(out_dir)
     lines += ["## Misses", ""]
     for m in models:
         doc = MODEL_DOCS.get(m, (None,))[0]

@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import subprocess
 import sys
 import tempfile
@@ -54,10 +55,11 @@ def horseleg(*args: str, ok=(0,)) -> str:
     return res.stdout
 
 
-def score(mechanism: Path, scoring: Path) -> dict:
-    """The two axes of the front for one file, from `horseleg check --json`."""
+def score(mechanism: Path, scoring: Path, tolerance: dict[str, float]) -> dict:
+    """The two axes of the front for one file, from `horseleg check --json`; `tolerance`: each
+    Table 2 target's, by name (a loop target's r is its error over its tolerance)."""
     rows = json.loads(horseleg("check", str(mechanism), "--targets", str(scoring), "--json", ok=(0, 9)))["targets"]
-    table2 = [abs(t["r"]) * 5.0 for t in rows if t["kind"] == "loop"]  # r = error / 5 deg
+    table2 = [abs(t["r"]) * tolerance[t["name"]] for t in rows if t["kind"] == "loop"]
     gait = [t["r"] for t in rows if t["name"].startswith(GAIT)]
     findings = [t for t in rows if t["kind"] == "metric" and not t["name"].startswith(GAIT)]
     return {"table2_worst_deg": max(table2), "gait_rms": math.sqrt(sum(r * r for r in gait) / len(gait)),
@@ -71,9 +73,10 @@ def run(tmp: Path) -> dict:
     scoring = tmp / "scoring.targets.yaml"
     scoring.write_text(yaml.safe_dump({"schema_version": 1, "run": spec["run"], "targets": spec["targets"]},
                                       sort_keys=False))
+    tolerance = {t["name"]: float(t["tolerance"]) for t in spec["targets"] if "loop" in t}
     out = {"weights": {}, "models": {}}
     for label, path in MODELS.items():
-        out["models"][label] = score(ROOT / path, scoring)
+        out["models"][label] = score(ROOT / path, scoring, tolerance)
     for w in WEIGHTS:
         stages = [dict(st, **LOWER_SEARCH) if st["name"] == "lower" else st for st in spec["stages"]]
         weighted = dict(spec, stages=stages,
@@ -83,7 +86,7 @@ def run(tmp: Path) -> dict:
         fitted = tmp / f"w{w}.yaml"
         horseleg("fit", "mechanisms/horse_leg.yaml", "--targets", str(targets), "-o", str(fitted), "--jobs", "2",
                  "--json", ok=(0, 9))
-        out["weights"][str(w)] = score(fitted, scoring)
+        out["weights"][str(w)] = score(fitted, scoring, tolerance)
         print(f"Table 2 weight {w:g}: {out['weights'][str(w)]}", flush=True)
     return out
 
@@ -130,6 +133,38 @@ def plot(data: dict, path: Path) -> None:
     fig.savefig(tmp, dpi=110)
     plt.close(fig)
     tmp.replace(path)
+
+
+def report_section(out_dir: Path) -> list[str]:
+    """docs/reproduction.md's section on the trade-off, from the cached front (links relative to
+    `out_dir`); nothing if the front has not been made."""
+    if not CACHE.exists():
+        return []
+    data = json.loads(CACHE.read_text())
+    rel = Path(os.path.relpath(FIGURE, out_dir)).as_posix()
+    lines = ["## The trade-off: Table 2 against the gait figures", "",
+             "No geometry of either topology gives Table 2 and the paper's depths and duty factors together. "
+             "The front below is `horseleg fit` of `horse_leg.yaml` with its own targets file, every Table 2 "
+             "target weighted w (the gait targets keep weight 1), the lower leg searched by differential "
+             "evolution around the shipped design; every point, and both shipped models, scored by `horseleg "
+             "check` with the same targets (`tools/tradeoff_front.py`, about 10 minutes; this report reads its "
+             "cached result). x: the worst Table 2 range end off the paper; y: the root mean square of the six "
+             "depth and duty-factor residuals, in tolerances (1 = at the tolerance).", "",
+             f"![Table 2 against the gait figures]({rel})", "",
+             "| fit or model | worst Table 2 end (deg) | gait RMS (tolerances) | depths min / avg / max (m) "
+             "| duty factors min / avg / max | findings held |", "|---|---|---|---|---|---|"]
+
+    def row(name: str, r: dict) -> str:
+        return (f"| {name} | {r['table2_worst_deg']:.1f} | {r['gait_rms']:.2f} | "
+                + " / ".join(f"{x:.3f}" for x in r["depths"]) + " | "
+                + " / ".join(f"{x:.3f}" for x in r["duty_factors"]) + f" | {r['findings_held']} of {r['findings']} |")
+
+    lines += [row(f"fit, Table 2 weight w = {float(w):g}", r)
+              for w, r in sorted(data["weights"].items(), key=lambda kv: float(kv[0]))]
+    lines += [row(name, r) for name, r in data["models"].items()]
+    lines += ["", "The paper: depths 0.073 / 0.1924 / 0.281 m, duty factors 0.1782 / 0.227 / 0.3267, five findings.",
+              ""]
+    return lines
 
 
 def main(argv=None) -> None:
