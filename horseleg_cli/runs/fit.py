@@ -843,10 +843,9 @@ def reference_pose(start: str, fitted: str, file: str) -> dict[Path, float]:
     from horseleg_cli.core import kinematics as K
 
     before, model = (compile_model(parse_spec(text, file)) for text in (start, fitted))
-    drawn = C.driver_values(before, before.q_ref[None])[0]
+    q, drawn = K.assemble_reference(model)  # the fitted text still has the start's coordinates
     at_start = np.isclose(drawn, before.functions.evaluate(0.0)[0][0], rtol=1e-9, atol=1e-12)
-    q, f_ref = K.assemble_reference(model)
-    q = K.continue_drivers(model, q, f_ref, np.where(at_start, model.functions.evaluate(0.0)[0][0], drawn))
+    q = K.continue_drivers(model, q, drawn, np.where(at_start, model.functions.evaluate(0.0)[0][0], drawn))
     xy = C.point_kinematics(model, q[None], np.zeros((1, len(q))), np.zeros((1, len(q))), model.point_body,
                             model.point_local)[0][0]
     data, smap = load_yaml(fitted, file)
