@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import assert_points_agree_with_lengths
 from typer.testing import CliRunner
 
 from horseleg_cli.cli.app import app
@@ -65,20 +66,6 @@ TRUE_COUPLER = {"bodies.crank.length": 0.10, "bodies.coupler.lengths.0": 0.35, "
                 "bodies.coupler.lengths.2": 0.25, "bodies.rocker.length": 0.30}
 
 
-def assert_points_agree_with_lengths(path: Path, tol: float = 1e-9) -> None:
-    """The fitted file's coordinates are the fitted linkage's pose (fit moves them with the lengths):
-    every bar's two points lie its length apart, every triangle's sides are its lengths."""
-    doc = yaml.safe_load(path.read_text())
-    P = {k: np.array(v, float) for k, v in doc["points"].items()}
-    for name, body in doc["bodies"].items():
-        pts = body["points"]
-        if body["type"] == "bar":
-            assert np.hypot(*(P[pts[1]] - P[pts[0]])) == pytest.approx(body["length"], abs=tol), name
-        elif body["type"] == "triangle":
-            sides = [np.hypot(*(P[pts[(k + 1) % 3]] - P[pts[k]])) for k in range(3)]
-            assert sides == pytest.approx(body["lengths"], abs=tol), name
-
-
 def test_the_readme_example_recovers_a_four_bar_coupler_curve_and_round_trips(tmp_path, monkeypatch):
     """The README's worked example: a start 5-10 % off in all five lengths, DE then the polish."""
     monkeypatch.setenv("SOURCE_DATE_EPOCH", "1700000000")
@@ -96,7 +83,7 @@ def test_the_readme_example_recovers_a_four_bar_coupler_curve_and_round_trips(tm
     assert np.max(np.hypot(*(fitted - true).T)) < 1e-5 * stride
     # the fitted file: valid, every comment kept, numbers in place, a header saying how it was made
     invoke("validate", out)
-    assert_points_agree_with_lengths(out)
+    assert_points_agree_with_lengths(yaml.safe_load(out.read_text()))  # fit moves them with the lengths
     text, original = out.read_text(), start.read_text()
     assert set(comment_lines(original)) <= set(comment_lines(text))
     assert "density: 1.0}  # AB, BP, PA" in text or "# AB, BP, PA" in text.splitlines()[
@@ -149,7 +136,7 @@ targets:
     after = foot_path(out, "foot", 0.0125)
     assert np.max(np.hypot(*(before - true).T)) > 0.1 * stride  # the start's foot is far off
     assert np.max(np.hypot(*(after - true).T)) < 0.002 * stride
-    assert_points_agree_with_lengths(out, tol=1e-6)  # mm, the file's unit
+    assert_points_agree_with_lengths(yaml.safe_load(out.read_text()), tol=1e-6)  # mm, the file's unit
 
 
 # ------------------------------------------------------------------------------ constraints
@@ -348,4 +335,4 @@ def test_the_fitted_file_is_drawn_at_its_reference_pose_not_at_t0(tmp_path):
     points = yaml.safe_load(out.read_text())["points"]
     (ax, ay), (px, py) = points["crank_axle"], points["crank_pin"]
     assert py == pytest.approx(ay, abs=1e-9) and ax - px == pytest.approx(crank, abs=1e-9)
-    assert_points_agree_with_lengths(out, tol=1e-9)
+    assert_points_agree_with_lengths(yaml.safe_load(out.read_text()), tol=1e-9)

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import load_tool
+from conftest import assert_points_agree_with_lengths, load_tool
 
 ROOT = Path(__file__).resolve().parent.parent
 YAML = ROOT / "mechanisms" / "horse_leg.yaml"
@@ -85,15 +85,7 @@ def test_drivers(doc):
 
 
 def test_reference_pose_is_consistent_with_the_lengths(doc):
-    P = {k: np.array(v, float) for k, v in doc["points"].items()}
-    for name, body in doc["bodies"].items():
-        pts = body["points"]
-        if body["type"] == "bar":
-            d = float(np.linalg.norm(P[pts[1]] - P[pts[0]]))
-            assert math.isclose(d, body["length"], abs_tol=1e-9), name
-        elif body["type"] == "triangle":
-            sides = [np.linalg.norm(P[pts[(k + 1) % 3]] - P[pts[k]]) for k in range(3)]
-            assert np.allclose(sides, body["lengths"], atol=1e-9), name
+    assert_points_agree_with_lengths(doc, tol=1e-9)
 
 
 def test_loops_declared(doc):
