@@ -32,6 +32,10 @@ from horseleg_cli.spec.load import LoadedSpec, Override, parse_spec, suggest
 
 ANALYSES = ("kinematic", "inverse", "dynamic")
 KINEMATICS = ("auto", "constructive", "newton")  # --kinematics: the closed-form solver where it applies, or either
+# --store: "all" keeps every dataset of docs/results-format.md; "motion" (a sweep member's default) keeps
+# the poses, the points, the drivers, the energies, the joint angles and the violations, and drops the
+# body rates and the joint reactions (the half of a run's bytes no command reads but a user's own script)
+STORES = ("all", "motion")
 
 
 @dataclass(frozen=True)
@@ -48,6 +52,7 @@ class RunOptions:
     atol: float | None = None
     linear_solver: str = "auto"
     kinematics: str = "auto"  # auto | constructive | newton: the position solver of kinematic and inverse runs
+    store: str = "all"  # all | motion: the datasets a run keeps (`STORES`, `stored`)
 
     def validate(self) -> RunOptions:
         """Refuse values that make no sense, before anything runs (exit code 2)."""
@@ -71,6 +76,8 @@ class RunOptions:
             raise UsageError(f"unknown --linear-solver '{self.linear_solver}' (allowed: auto, dense, sparse)")
         if self.kinematics not in KINEMATICS:
             raise UsageError(f"unknown --kinematics '{self.kinematics}' (allowed: {', '.join(KINEMATICS)})")
+        if self.store not in STORES:
+            raise UsageError(f"unknown --store '{self.store}' (allowed: {', '.join(STORES)})")
         return self
 
     def given(self) -> dict[str, Any]:
@@ -78,7 +85,7 @@ class RunOptions:
         return {
             k: v
             for k, v in dataclasses.asdict(self).items()
-            if v is not None and not (k in ("linear_solver", "kinematics") and v == "auto")
+            if v is not None and not (k in ("linear_solver", "kinematics") and v == "auto") and k != "store"
         }
 
 
@@ -216,7 +223,7 @@ def execute(request: RunRequest, progress: Callable[[int, int], None] | None = N
         try:
             try:
                 for piece in pieces:
-                    out.add(piece, datasets(model, piece, gravity))
+                    out.add(piece, stored(datasets(model, piece, gravity), opts.store))
             except KeyboardInterrupt:  # between two segments: the run stops after the samples handed on
                 t_stop = times[min(out.samples, len(times) - 1)]
                 raise RunInterrupted(f"interrupted at t = {t_stop:.6g} s", partial=Trajectory.empty(model)) from None
@@ -225,7 +232,7 @@ def execute(request: RunRequest, progress: Callable[[int, int], None] | None = N
             if analysis in ("inverse", "dynamic") and piece.lam is None:
                 piece.lam = D.inverse_dynamics(model, ws, piece, gravity)
             if len(piece) or not out.samples:
-                out.add(piece, datasets(model, piece, gravity))
+                out.add(piece, stored(datasets(model, piece, gravity), opts.store))
             status, message, details = exc.status, exc.message, list(exc.details)
             code = int(exc.exit_code)
     attrs: dict[str, Any] = {
@@ -248,6 +255,7 @@ def execute(request: RunRequest, progress: Callable[[int, int], None] | None = N
         attrs["kinematics"] = K.kinematic_method(model, ws, opts.kinematics)[0]
         if settings.integrator not in D.FIXED_STEP:
             attrs.update(rtol=settings.rtol, atol=settings.atol)
+    attrs["store"] = opts.store
     attrs.update(driver_attrs)
     attrs["driver_names"] = [d.name for d in model.drivers]
     attrs["parameters"] = {**driver_attrs, **{o.path: o.value for o in request.overrides}}
@@ -329,6 +337,15 @@ def solve_together(requests: Sequence[RunRequest], workspace: Workspace | None =
         results = solve_runs(ws.decomposition, model, grids[0].times, [g.functions for g in grids], starts=starts,
                              gravity=gravity, workspaces=ws)
     return {req.index: r for req, r in zip(chosen, results, strict=True)}, ws
+
+
+def stored(data: dict, store: str) -> dict:
+    """The datasets a run keeps under `store` (`STORES`)."""
+    if store == "all":
+        return data
+    return {k: v for k, v in data.items()
+            if not (k.startswith("bodies/") and k.endswith(("/qd", "/qdd")))
+            and not (k.startswith("joints/") and k.endswith(("/reaction", "/reaction_moment")))}
 
 
 def _solved(result: Trajectory | NumericalError, progress):
