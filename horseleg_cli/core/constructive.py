@@ -51,8 +51,9 @@ import numpy as np
 from horseleg_cli.core import constraints as C
 from horseleg_cli.core import jacobian as J
 from horseleg_cli.core import kinematics as K
-from horseleg_cli.core.data import Trajectory, update_positions
-from horseleg_cli.core.dynamics import inverse_dynamics
+from horseleg_cli.core.data import Trajectory, set_drivers, update_positions, update_velocities
+from horseleg_cli.core.forces import evaluate_forces, mass_diagonal
+from horseleg_cli.core.jacobian import solve_transposed
 from horseleg_cli.core.workspace import GuardBuffers, Workspace, workspace_for
 from horseleg_cli.errors import BranchJumpError, LockupError, ModelError, NumericalError, RunInterrupted
 from horseleg_cli.model.compile import Model
@@ -73,6 +74,7 @@ __all__ = ["ConstructiveSolver", "Failure", "Geometry", "Solution", "evaluate", 
 
 TWO_PI = 2.0 * math.pi
 NEAR_DEAD_POINT = 20.0  # samples: where the continuation test can fire (`_continuity`)
+MULTIPLIER_CHUNK = 1024  # samples per batched LU of the multipliers (`_multipliers`)
 CROSSING_SLACK = 1.05  # |D| / |D'| from both ends of a step adding up to at most this many steps: a crossing
 
 
@@ -475,6 +477,7 @@ class Solution:
     stop: np.ndarray  # (S,): samples [0, stop) are valid
     failures: list[Failure | None]  # per set
     polished: np.ndarray | None = None  # (S,) samples the residual guard had Newton polish (solve_sets)
+    lam: np.ndarray | None = None  # (S, N, m) the multipliers of inverse dynamics (solve_sets with gravity)
 
 
 class _Stops:
@@ -720,6 +723,27 @@ def _guard(model: Model, ws: GuardBuffers, sol: Solution, i: int, f, fd, fdd, se
     return len(bad), (int(failed[0]) if failed.size else None)
 
 
+def _multipliers(model: Model, ws: Workspace, data, sol: Solution, i: int, n: int, fd, fdd, gravity,
+                 polished: int) -> np.ndarray:
+    """Set i's multipliers of inverse dynamics at its n valid samples, Phi_q^T lambda = Q - M qdd,
+    by the model's batched transposed LU (`jacobian.solve_transposed`) on the guard's Data, whose
+    pose (and driver values) the guard has evaluated: the applied forces and the Jacobian come from
+    that one evaluation. In chunks of MULTIPLIER_CHUNK samples, whose LU's arrays the allocator
+    reuses (a whole run's would be fresh pages each call, three times the cost)."""
+    q, qd, qdd = sol.q[i, :n], sol.qd[i, :n], sol.qdd[i, :n]
+    if polished:  # the guard moved some poses: evaluate them all again
+        update_positions(model, data, q)
+    update_velocities(model, data, qd)
+    set_drivers(data, None, (fd[i] if fd.ndim == 3 else fd)[:n], (fdd[i] if fdd.ndim == 3 else fdd)[:n])
+    data.gravity = np.asarray(gravity, dtype=float)
+    rhs = evaluate_forces(model, data) - mass_diagonal(model) * qdd
+    lam = np.empty((n, model.n_rows))
+    for a in range(0, n, MULTIPLIER_CHUNK):
+        b = min(n, a + MULTIPLIER_CHUNK)
+        lam[a:b] = solve_transposed(model, ws, q[a:b], data.f[a:b], rhs[a:b], data=data.part(a, b))
+    return lam
+
+
 def start_angles(decomposition: Decomposition, models: Sequence[Model], f0: np.ndarray,
                  settings: K.KinematicSettings | None = None, geom: Geometry | None = None) -> np.ndarray | None:
     """(S, n_b) every set's body angles continued from its reference pose (where they are 0) to
@@ -753,8 +777,8 @@ def start_angles(decomposition: Decomposition, models: Sequence[Model], f0: np.n
 
 def solve_sets(decomposition: Decomposition, models: Sequence[Model], f, fd=None, fdd=None, *, times=None,
                settings: K.KinematicSettings | None = None, unwrap: bool = True,
-               workspace: Workspace | None = None, angles: np.ndarray | None = None, out: np.ndarray | None = None
-               ) -> Solution:
+               workspace: Workspace | None = None, angles: np.ndarray | None = None, out: np.ndarray | None = None,
+               gravity: np.ndarray | None = None, workspaces: Sequence[Workspace] | None = None) -> Solution:
     """`evaluate` for the parameter sets of `models` (one each, all of the decomposition's
     structure), then Newton's residual guard on every set's valid samples, with a Newton polish
     where it fails (a sample Newton cannot converge then stops its set as a lock-up). `workspace`:
@@ -762,7 +786,10 @@ def solve_sets(decomposition: Decomposition, models: Sequence[Model], f, fd=None
     set (`core.workspace.Workspace.guard`; None: buffers for this call). With `times` (samples in
     time order) the sets stop where Newton's continuation would, and the body angles continue from
     `angles` (S, n_b), the continued angles of a pose just before sample 0, else from the reference
-    pose (`start_angles`; see `evaluate`). `out`: the coordinates' block, as `evaluate`'s."""
+    pose (`start_angles`; see `evaluate`). `out`: the coordinates' block, as `evaluate`'s. With
+    `gravity` (and fd, fdd) also the multipliers of inverse dynamics at every valid sample
+    (`sol.lam`, (S, N, m), NaN after a set's stop), by each model's workspace in `workspaces`
+    (default `workspace` for every set: the models are then one)."""
     settings = settings or K.KinematicSettings()
     models = list(models)
     S, N = len(models), np.shape(f)[-2]
@@ -779,6 +806,9 @@ def solve_sets(decomposition: Decomposition, models: Sequence[Model], f, fd=None
     fd = None if fd is None else _driver_values(fd, S)
     fdd = None if fdd is None else _driver_values(fdd, S)
     sol.polished = np.zeros(S, dtype=np.int64)
+    if gravity is not None:
+        sol.lam = np.full((S, N, models[0].n_rows), np.nan)
+        workspaces = [workspace_for(m, w) for m, w in zip(models, workspaces or [workspace] * S, strict=True)]
     for i, model in enumerate(models):
         if S > 1:
             ws.data.rotor[:N] = rotors[i]
@@ -786,6 +816,10 @@ def solve_sets(decomposition: Decomposition, models: Sequence[Model], f, fd=None
         if failed is not None and failed < sol.stop[i]:
             sol.stop[i] = failed
             sol.failures[i] = Failure("lockup", "newton", failed, -1, "", (), float("nan"))
+        n = int(sol.stop[i])
+        if gravity is not None and n:
+            sol.lam[i, :n] = _multipliers(model, workspaces[i], ws.head(n)[0], sol, i, n, fd, fdd, gravity,
+                                          int(sol.polished[i]))
     return sol
 
 
@@ -821,17 +855,15 @@ def solve_runs(decomposition: Decomposition, models: Model | Sequence[Model], ti
     if starts is not None and all(q is not None for q in starts):
         angles = np.stack([np.asarray(q, dtype=float)[2::3] for q in starts])
     sol = solve_sets(decomposition, models, F, Fd, Fdd, times=times, settings=settings, workspace=workspaces[0],
-                     angles=angles, out=out)
+                     angles=angles, out=out, gravity=gravity, workspaces=workspaces)
     results: list[Trajectory | NumericalError] = []
-    for i, (model, ws) in enumerate(zip(models, workspaces, strict=True)):
+    for i, model in enumerate(models):
         f, fd, fdd = values[i]
         traj = Trajectory(times, sol.q[i], sol.qd[i], sol.qdd[i], f, fd, fdd)
         traj.stats = {"method": "constructive", "steps": len(decomposition.steps),
                       "polished_samples": int(sol.polished[i])}
-        n = int(sol.stop[i])
-        if gravity is not None and n:
-            traj.lam = np.zeros((len(times), model.n_rows))
-            traj.lam[:n] = inverse_dynamics(model, ws, traj.truncated(n), gravity)
+        if gravity is not None:
+            traj.lam = sol.lam[i]
         failure = sol.failures[i]
         results.append(traj if failure is None else stop_error(model, settings, failure, traj))
     return results

@@ -68,14 +68,19 @@ class Data:
         """The first b states of a batch as a Data of its own whose buffers are views of this one's
         (nothing is allocated or copied): solvers that work on part of a batch (the samples still
         iterating) reuse one Data of the largest size. Writing either writes both."""
-        if not self.shape or not 0 < b <= self.shape[0]:
-            raise ValueError(f"head({b}) of a Data of shape {self.shape}")
+        return self.part(0, b)
+
+    def part(self, a: int, b: int) -> Data:
+        """States [a, b) of a batch as a Data of its own whose buffers are views of this one's (see
+        `head`)."""
+        if not self.shape or not 0 <= a < b <= self.shape[0]:
+            raise ValueError(f"part({a}, {b}) of a Data of shape {self.shape}")
         h = object.__new__(Data)
-        h._model, h.shape, h.t, h.gravity = self._model, (b,), self.t, self.gravity
+        h._model, h.shape, h.t, h.gravity = self._model, (b - a,), self.t, self.gravity
         for name in self._OWN:
             buf = getattr(self, name)  # makes the lazy ones
-            h.__dict__[name] = None if buf is None else buf[:b]
-        h.q = h.qe.reshape(b, -1)[..., : self._model.n_coords]
+            h.__dict__[name] = None if buf is None else buf[a:b]
+        h.q = h.qe.reshape(b - a, -1)[..., : self._model.n_coords]
         h.phi = h.qe[..., 2]
         h.position = _complex_view(h.qe[..., :2])
         return h

@@ -105,11 +105,16 @@ class ScaledLU:
         return self.dc * self.lu.solve(self.dr * b)
 
 
-def solve_transposed(model, ws: Workspace, q: np.ndarray, f: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+def solve_transposed(model, ws: Workspace, q: np.ndarray, f: np.ndarray, rhs: np.ndarray, data=None) -> np.ndarray:
     """x with Phi_q^T x = rhs at each of the poses q (B, n) (the multipliers of inverse dynamics), by
     the workspace's batched LU of the scaled Jacobian Js = Dr Phi_q Dc: Phi_q^T x = rhs is
-    Js^T (x / Dr) = Dc rhs. A singular sample gives NaN."""
+    Js^T (x / Dr) = Dc rhs. A singular sample gives NaN. `data`: a Data of the B poses, evaluated
+    already (`data.update_positions`), whose Jacobian slots are then filled in place."""
     s_jac = row_scales(model, f)
-    fac = ws.factor(ws.batches.scaled_jacobian_values(q, s_jac))
+    if data is None:
+        values = ws.batches.scaled_jacobian_values(q, s_jac)
+    else:
+        values = ws.batches.scaled_values(C.evaluate_jacobian(model, data), s_jac)
+    fac = ws.factor(values)
     with np.errstate(invalid="ignore", over="ignore"):
         return fac.solve_transposed(rhs * column_scale(model)) * s_jac

@@ -150,7 +150,12 @@ class Batches:
         return entry
 
     def _scaled_values(self, kernels: C.Kernels, s_rows: np.ndarray) -> np.ndarray:
-        vals = kernels.jacobian_slots().take(self.keep, axis=-1)
+        return self.scaled_values(kernels.jacobian_slots(), s_rows)
+
+    def scaled_values(self, slots: np.ndarray, s_rows: np.ndarray) -> np.ndarray:
+        """The scaled Jacobian's values Dr Phi_q Dc (B, nnz) from Jacobian slots (B, slots) (a
+        Data's `jac_slots`, filled), with `s_rows` the row scales (B, m) or (1, m)."""
+        vals = slots.take(self.keep, axis=-1)
         rows = s_rows.take(self.model.jac_rows, axis=-1) if s_rows.shape[0] > 1 else s_rows[0].take(self.model.jac_rows)
         vals *= rows * self.dc_entries
         return vals
