@@ -4,9 +4,10 @@ Run:  .venv/bin/python benchmarks/headline.py [--quick] [--repeat N] [--no-refer
 
 Rows (Jansen: mechanisms/theo_jansen.yaml, 4 s at dt = 1 ms, crank at 2 rad/s, the shipped mass model):
   1. the Jansen inverse pass, 4000 samples, solve alone: the closed-form floor (benchmarks/jansen_floor.py,
-     checked against horseleg to 1e-9 m first), `solve_kinematics` (positions, velocities,
-     accelerations), the inverse pass (the same with the multipliers from the same factorisations),
-     the sequential pass; in-process CPU time, interleaved medians; and where the batched time goes;
+     checked against horseleg to 1e-9 m first), the closed-form steps alone (positions, velocities,
+     accelerations), `solve_kinematics` (the closed form with Newton's stops and residual guard),
+     the inverse pass (the same with the multipliers), Newton's batched and sequential passes;
+     in-process CPU time, interleaved medians; and where the closed-form time goes;
   2. `horseleg simulate theo_jansen.yaml --analysis inverse`, the whole process, beside Exudyn and
      MuJoCo running the same leg (benchmarks/reference_engines.py) when a Python with them is found;
   3. `--analysis dynamic --integrator euler`: us per step in-process, and the whole process;
@@ -103,6 +104,7 @@ def jansen_model():
 def row_solve(repeat: int) -> tuple[list[list], dict]:
     import jansen_floor
 
+    from horseleg_cli.core import constructive as CS
     from horseleg_cli.core import dynamics as D
     from horseleg_cli.core import kinematics as K
     from horseleg_cli.core.workspace import Workspace
@@ -113,28 +115,36 @@ def row_solve(repeat: int) -> tuple[list[list], dict]:
     q0 = K.initial_position(model, ws)
     g = model.analysis.gravity
     c0 = time.process_time()
-    traj = K.solve_kinematics(model, ws, times, q_start=q0)  # the first batched solve builds the LU plan
+    traj = K.solve_kinematics(model, ws, times, q_start=q0)  # the closed form (the model decomposes)
     cold = time.process_time() - c0
+    assert traj.stats["method"] == "constructive"
     err = jansen_floor.check(model, traj)
     assert err <= 1e-9, f"the floor and horseleg differ by {err:.3g}"
-    seq = K.solve_kinematics(model, ws, times, q_start=q0, method="sequential")
-    assert np.max(np.abs(seq.q - traj.q)) <= 1e-12
+    newton_ws = Workspace(model)
+    newton = K.solve_kinematics(model, newton_ws, times, q_start=q0, method="batched")
+    seq = K.solve_kinematics(model, newton_ws, times, q_start=q0, method="sequential")
+    assert np.max(np.abs(seq.q - traj.q)) <= 1e-12 and np.max(np.abs(newton.q - traj.q)) <= 1e-12
     fused = K.solve_kinematics(model, ws, times, q_start=q0, gravity=g)
     separate = D.inverse_dynamics(model, ws, traj, g)
     assert np.max(np.abs(fused.lam - separate)) <= 1e-9 * np.max(np.abs(separate))
-
-    def then_inverse():
-        D.inverse_dynamics(model, ws, K.solve_kinematics(model, ws, times, q_start=q0), g)
+    d = ws.decomposition
+    geom = CS.geometry(d, model)
+    F, Fd, Fdd = model.functions.evaluate(times)
+    block = np.empty((3, 1, model.n_coords, len(times)))
 
     fns = {
         "floor": lambda: jansen_floor.jansen_points(times),
-        "batched": lambda: K.solve_kinematics(model, ws, times, q_start=q0),
+        "pva": lambda: CS.evaluate(d, geom, F, Fd, Fdd, out=block),
+        "auto": lambda: K.solve_kinematics(model, ws, times, q_start=q0),
         "inverse": lambda: K.solve_kinematics(model, ws, times, q_start=q0, gravity=g),
-        "separate": then_inverse,
+        "newton": lambda: K.solve_kinematics(model, newton_ws, times, q_start=q0, method="batched"),
+        "newton inverse": lambda: K.solve_kinematics(model, newton_ws, times, q_start=q0, method="batched",
+                                                     gravity=g),
     }
     med = interleaved(fns, repeat=repeat, min_time=0.05, clock="cpu")
-    med_seq = interleaved({"seq": lambda: K.solve_kinematics(model, ws, times, q_start=q0, method="sequential")},
-                          repeat=3, min_time=0.0, clock="cpu")["seq"]
+    med_seq = interleaved({"seq": lambda: K.solve_kinematics(model, newton_ws, times, q_start=q0,
+                                                             method="sequential")},
+                          repeat=1, min_time=0.0, clock="cpu")["seq"]
     f, n = med["floor"], len(times)
 
     def line(label, v, target=""):
@@ -142,47 +152,47 @@ def row_solve(repeat: int) -> tuple[list[list], dict]:
 
     rows = [
         ["closed-form floor (positions, velocities, accelerations; checked to 1e-9 m)", fmt(f), "1.0", "", ""],
-        line("`solve_kinematics`, batched (positions, velocities, accelerations)", med["batched"],
-             "<= 3x floor; ~25 ms"),
-        line("the inverse pass: the same + multipliers from the same factorisations", med["inverse"]),
-        line("  (for comparison: `solve_kinematics`, then `inverse_dynamics` on its own)", med["separate"]),
-        line("`solve_kinematics`, sequential", med_seq),
-        line("batched, first call on a fresh workspace (builds the LU plan)", cold),
+        line("closed form, the steps alone: positions, velocities, accelerations (`constructive.evaluate`)",
+             med["pva"], "<= 3x floor"),
+        line("`solve_kinematics` (closed form + Newton's stops and residual guard)", med["auto"],
+             "<= 3x floor (attempted)"),
+        line("the inverse pass: the same + the multipliers (batched transposed LU)", med["inverse"]),
+        line("Newton, `solve_kinematics(method='batched')`", med["newton"]),
+        line("Newton, the inverse pass", med["newton inverse"]),
+        line("Newton, sequential", med_seq),
+        line("closed form, first call on a fresh workspace (decomposition, buffers)", cold),
     ]
-    return rows, {"stats": traj.stats, "floor": f, "batched": med["batched"], "inverse": med["inverse"],
-                  "floor_error": err}
+    return rows, {"stats": traj.stats, "floor": f, "auto": med["auto"], "inverse": med["inverse"],
+                  "pva": med["pva"], "floor_error": err}
 
 
-def where_batched_time_goes(repeat: int) -> list[list]:
-    """The parts of the batched solve on the same run, at its own batch size (1024 samples)."""
+def where_constructive_time_goes(repeat: int) -> list[list]:
+    """The parts of the closed-form solve on the same run (`core.constructive`)."""
+    from horseleg_cli.core import constructive as CS
     from horseleg_cli.core import kinematics as K
-    from horseleg_cli.core.jacobian import row_scales
     from horseleg_cli.core.workspace import Workspace
 
     model = jansen_model()
     ws = Workspace(model)
     times = K.time_grid(T_END, DT)
-    q0 = K.initial_position(model, ws)
-    tr = K.solve_kinematics(model, ws, times, q_start=q0)
-    B = 1024
-    Q, F, Fd, Fdd = tr.q[:B], tr.f[:B], tr.fd[:B], tr.fdd[:B]
-    s_jac = row_scales(model, F)
-    ev = ws.batches
-    r, vals, _ = ev.residual_and_jacobian(Q, F, s_jac)
-    fac = ws.factor(vals)
-    seeds = Q + 1e-9 * np.random.default_rng(0).standard_normal(Q.shape)
-    run = K.KinematicRun(model, ws, tr, K.KinematicSettings(), None, 1024)
-    run.start(q0)
+    d, s = ws.decomposition, K.KinematicSettings()
+    geom = CS.geometry(d, model)
+    F, Fd, Fdd = model.functions.evaluate(times)
+    block = np.empty((3, 1, model.n_coords, len(times)))
+    guard = ws.guard(len(times))
+    rotors = guard.data.rotor[None]
+    sol = CS.evaluate(d, geom, F, Fd, Fdd, times=times, branch_ratio=s.branch_ratio, out=block, rotor_out=rotors)
+    g = model.analysis.gravity
     fns = {
-        "one pose: residual and scaled Jacobian": lambda: ev.residual_and_jacobian(Q, F, s_jac),
-        "batched LU factor": lambda: fac.plan.factor(vals),
-        "batched LU solve": lambda: fac.solve(r),
-        "conditioning bound": lambda: fac.rcond_lower_bound(),
-        "solve_batch of 1024 level-2 samples (all of the above, rates, multipliers)":
-            lambda: K.solve_batch(model, ws, seeds, F, Fd, Fdd, gravity=model.analysis.gravity),
-        "the coarse sequential pass (whole run)": lambda: run.coarse(0),
-        "quintic Hermite seeds (whole run)": lambda: K.hermite(times[::22], tr.q[::22], tr.qd[::22], tr.qdd[::22],
-                                                              times),
+        "positions (x, y, phi of every body)": lambda: CS.evaluate(d, geom, F, out=block[:1]),
+        "+ velocities": lambda: CS.evaluate(d, geom, F, Fd, out=block[:2]),
+        "+ accelerations": lambda: CS.evaluate(d, geom, F, Fd, Fdd, out=block),
+        "+ Newton's stops (branch crossing, continuation test), rotors out":
+            lambda: CS.evaluate(d, geom, F, Fd, Fdd, times=times, branch_ratio=s.branch_ratio, out=block,
+                                rotor_out=rotors),
+        "the residual guard (arm table, constraint kernels)": lambda: CS._guard(model, guard, sol, 0, F, Fd, Fdd, s),
+        "the multipliers (forces, Jacobian slots, batched transposed LU)":
+            lambda: CS._multipliers(model, ws, guard.data, sol, 0, len(times), Fd, Fdd, g, 0),
     }
     med = interleaved(fns, repeat=repeat, min_time=0.02, clock="cpu")
     return [[k, fmt(v)] for k, v in med.items()]
@@ -221,7 +231,6 @@ def sweep_breakdown(count: int) -> list[list]:
     """One group of an L3 sweep of the horse leg (inverse), in-process CPU, stage by stage: what a
     worker does per member, and what the leader does per member."""
     from horseleg_cli.cli.app import ground_rule, summarise_record
-    from horseleg_cli.core.workspace import Workspace
     from horseleg_cli.io import results as R
     from horseleg_cli.model.compile import compile_model
     from horseleg_cli.simulation import run as X
@@ -245,13 +254,15 @@ def sweep_breakdown(count: int) -> list[list]:
 
     tmp = Path(tempfile.mkdtemp(prefix="horseleg-sweep-"))
     for rep in range(3):
-        with stage("parse + compile (once per group, here per member)"):
-            shared = Workspace(compile_model(parse_spec(text, HORSE)))  # the group's model and workspace
+        with stage("the group's parse, compile, assembly and closed-form solve with multipliers, one call "
+                   "(here per member)"):
+            solved, workspaces = X.solve_together(group.requests)
         with R.ResultsWriter(tmp / f"r{rep}.h5", mechanism_text=text, command="bench", software_version="bench",
                              force=True) as writer:
             for request in group.requests:
-                with stage("execute: assemble, solve with multipliers, datasets"):
-                    outcome = X.execute(request, workspace=shared)
+                with stage("execute: datasets and record of the solved run"):
+                    outcome = X.execute(request, workspace=workspaces[request.overrides],
+                                        solved=solved[request.index])
                 for compression in ("gzip", "none"):
                     with stage(f"pack_run ({compression}) in the worker"):
                         packed = R.pack_run(outcome.record, compression)
@@ -264,7 +275,7 @@ def sweep_breakdown(count: int) -> list[list]:
     per = len(group.requests)
     rows = []
     for name, v in stages.items():
-        each = statistics.median(v) / (per if name.startswith("parse") else 1)  # one compile per group
+        each = statistics.median(v) / (per if "per member" in name else 1)  # once per group
         rows.append([name, fmt(each), fmt(each * count / 2) if "leader" not in name else fmt(each * count)])
     rows.append([f"group size {per} ({count} runs)", "", ""])
     return rows
@@ -288,11 +299,10 @@ def main(argv: list[str] | None = None) -> None:
     print("### 1. Jansen inverse pass, 4000 samples, solve alone\n")
     print(table(["what", "CPU (median)", "x floor", "per sample", "target"], solve_rows, "lrrrl"))
     s = solve["stats"]
-    print(f"\nbatched run: {s['coarse_nodes']} coarse-pass knots, {s['refine_nodes']} finer-grid nodes, "
-          f"{s['batched_samples']} samples in batches, {s['sequential_samples']} by the sequential fallback, "
-          f"{s['dense_fallback']} dense-LU fallbacks; floor vs horseleg: {solve['floor_error']:.1e} m\n")
-    print("Where the batched solve's time goes:\n")
-    print(table(["part", "CPU (median)"], where_batched_time_goes(inner), "lr"))
+    print(f"\nclosed-form run: {s['steps']} steps, {s['polished_samples']} samples polished by Newton; "
+          f"floor vs horseleg: {solve['floor_error']:.1e} m\n")
+    print("Where the closed-form solve's time goes:\n")
+    print(table(["part", "CPU (median)"], where_constructive_time_goes(inner), "lr"))
     print(flush=True)
 
     print("  measuring whole processes ...", file=sys.stderr, flush=True)
@@ -345,7 +355,9 @@ def main(argv: list[str] | None = None) -> None:
          "<= 0.75x Exudyn, <= 1.0x MuJoCo"],
         ["  the same, CPU", fmt(inv["cpu"]), vs(inv, "cpu"), ""],
         ["the same, solve alone (row 1, the inverse pass)", fmt(solve["inverse"]),
-         f"floor {fmt(solve['floor'])} ({solve['inverse'] / solve['floor']:.1f}x)", "<= 3x floor (~25 ms)"],
+         f"floor {fmt(solve['floor'])} ({solve['inverse'] / solve['floor']:.1f}x)", ""],
+        ["Jansen p+v+a, closed form, solve alone (row 1)", fmt(solve["pva"]),
+         f"floor {fmt(solve['floor'])} ({solve['pva'] / solve['floor']:.1f}x)", "<= 3x floor"],
         ["`--analysis dynamic --integrator euler`, per step", f"{steps['euler'] * 1e6:.1f} us",
          f"Exudyn (implicit, per step) {engines['exudyn']['step'] * 1e6:.0f} us" if "exudyn" in engines
          and "step" in engines["exudyn"] else "", "<= 25 us"],
@@ -354,10 +366,10 @@ def main(argv: list[str] | None = None) -> None:
         ["one equations-of-motion call, four-bar", f"{steps['eom'] * 1e6:.1f} us", "", ""],
         [f"{count}-value L3 sweep of the horse leg, inverse, `--jobs 2`, whole process (gzip)",
          f"{fmt(gz['wall'])} ({fmt(gz['cpu'])} CPU)",
-         f"10x Exudyn = {fmt(10 * ex['wall'])} ({ratio(gz['wall'], 10 * ex['wall'])})" if ex else "",
-         "<= 10x one Exudyn Jansen process"],
+         f"one Exudyn process {fmt(ex['wall'])} ({ratio(gz['wall'], ex['wall'])})" if ex else "",
+         "<= 3x one Exudyn Jansen process"],
         ["  the same, `--compression none`", f"{fmt(nz['wall'])} ({fmt(nz['cpu'])} CPU)",
-         f"({ratio(nz['wall'], 10 * ex['wall'])})" if ex else "", ""],
+         f"({ratio(nz['wall'], ex['wall'])})" if ex else "", ""],
         ["`classify horse_leg.yaml`, whole process", fmt(procs["classify"]["wall"]), "", "<= 1 s"],
         [f"{steps_long:,}-step kinematic run, peak RSS", f"{long[2] / 2**20:.0f} MB ({fmt(long[0])})"
          + ("" if long[3] == 0 else f" exit {long[3]}"),

@@ -22,7 +22,7 @@ from typer.testing import CliRunner
 from horseleg_cli.cli.app import app
 from horseleg_cli.io.results import ResultsFile, ResultsWriter, pack_run
 from horseleg_cli.simulation.run import RunOptions, RunRequest, execute
-from horseleg_cli.simulation.sweep import group_size, grouped, parse_axis, plan, run_all
+from horseleg_cli.simulation.sweep import group_size, grouped, parse_axis, plan, run_all, run_group
 
 ROOT = Path(__file__).resolve().parents[1]
 HORSE = ROOT / "mechanisms" / "horse_leg.yaml"
@@ -42,10 +42,12 @@ def test_groups_depend_on_the_sweep_only_and_split_on_the_model():
     groups = list(grouped(reqs, group_size(len(reqs))))
     assert [len(g.requests) for g in groups] == [3] * 8
     assert [r.index for g in groups for r in g.requests] == list(range(24))
-    text = FOURBAR.read_text()  # a --set axis: each value its own model, so its own group
+    text = FOURBAR.read_text()  # a --set axis: other lengths of one topology, one group
     reqs = plan(text, str(FOURBAR), [parse_axis("set", "bodies.crank.length=0.02,0.025"),
                                      parse_axis("driver", "crank=0,10")], RunOptions(t_end=0.05))
-    assert [[r.index for r in g.requests] for g in grouped(reqs, 4)] == [[0, 1], [2, 3]]
+    assert [[r.index for r in g.requests] for g in grouped(reqs, 4)] == [[0, 1, 2, 3]]
+    other = plan(text, str(FOURBAR), [parse_axis("driver", "crank=0,10")], RunOptions(t_end=0.1))
+    assert [[r.index for r in g.requests] for g in grouped([*reqs[:2], *other], 4)] == [[0, 1], [0, 1]]
 
 
 def test_a_group_gives_the_runs_executed_one_by_one():
@@ -153,7 +155,8 @@ def test_a_group_is_one_closed_form_call_and_each_run_stops_as_alone(monkeypatch
     reqs = plan(LOCKING, "locking.yaml", [parse_axis("driver", "L3=min,avg,max")],
                 RunOptions(analysis="inverse", t_end=3.0, dt=2e-3))
     group = next(grouped(reqs, 3))
-    solved, ws = run_module.solve_together(group.requests)
+    solved, workspaces = run_module.solve_together(group.requests)
+    (ws,) = workspaces.values()  # one model: the runs differ in their driver settings only
     assert sorted(solved) == [0, 1, 2] and calls == [3] and ws.decomposition.decomposable
     together = run_all(reqs)
     assert group_size(len(reqs)) == 1  # run_all solves them one by one: the same numbers
@@ -172,3 +175,28 @@ def test_a_group_is_one_closed_form_call_and_each_run_stops_as_alone(monkeypatch
             scale = max(1.0, float(np.max(np.abs(arr[calm])))) if arr[calm].size else 1.0
             assert np.max(np.abs(got[calm] - arr[calm]), initial=0.0) <= 1e-12 * scale, path
     assert "ok" in statuses and statuses - {"ok"}
+
+
+def test_a_group_of_other_lengths_is_one_call_and_gives_the_runs_executed_one_by_one(monkeypatch):
+    """A --set sweep of the horse leg's crank length (one topology, three models) and its L3 levels:
+    one closed-form call for the group, and every run as executed alone, to 1e-12 of its size."""
+    from horseleg_cli.core import constructive
+
+    calls = []
+    original = constructive.solve_runs
+    monkeypatch.setattr(constructive, "solve_runs", lambda *a, **kw: calls.append(len(a[3])) or original(*a, **kw))
+    text = HORSE.read_text()
+    axes = [parse_axis("set", "bodies.crank.length=0.0247,0.0249,0.0251"), parse_axis("driver", "L3=min,max")]
+    reqs = plan(text, str(HORSE), axes, RunOptions(analysis="inverse", t_end=0.3))
+    group = next(grouped(reqs, 6))
+    assert len(group.requests) == 6
+    results = list(run_group(group))
+    assert calls == [6]
+    for request, result in zip(reqs, results, strict=True):
+        alone = execute(request)
+        assert result.status == alone.status == "ok"
+        assert result.record.attrs == alone.record.attrs
+        for path, (arr, _) in alone.record.datasets.items():
+            got = result.record.datasets[path][0]
+            scale = max(1.0, float(np.max(np.abs(arr)))) if arr.size else 1.0
+            assert np.max(np.abs(got - arr), initial=0.0) <= 1e-12 * scale, path

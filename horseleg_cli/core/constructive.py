@@ -787,9 +787,9 @@ def solve_sets(decomposition: Decomposition, models: Sequence[Model], f, fd=None
     time order) the sets stop where Newton's continuation would, and the body angles continue from
     `angles` (S, n_b), the continued angles of a pose just before sample 0, else from the reference
     pose (`start_angles`; see `evaluate`). `out`: the coordinates' block, as `evaluate`'s. With
-    `gravity` (and fd, fdd) also the multipliers of inverse dynamics at every valid sample
-    (`sol.lam`, (S, N, m), NaN after a set's stop), by each model's workspace in `workspaces`
-    (default `workspace` for every set: the models are then one)."""
+    `gravity` ((2,), or (S, 2): each set's) and fd, fdd also the multipliers of inverse dynamics at
+    every valid sample (`sol.lam`, (S, N, m), NaN after a set's stop), by each model's workspace in
+    `workspaces` (default `workspace` for every set: the models are then one)."""
     settings = settings or K.KinematicSettings()
     models = list(models)
     S, N = len(models), np.shape(f)[-2]
@@ -818,7 +818,8 @@ def solve_sets(decomposition: Decomposition, models: Sequence[Model], f, fd=None
             sol.failures[i] = Failure("lockup", "newton", failed, -1, "", (), float("nan"))
         n = int(sol.stop[i])
         if gravity is not None and n:
-            sol.lam[i, :n] = _multipliers(model, workspaces[i], ws.head(n)[0], sol, i, n, fd, fdd, gravity,
+            g = gravity[i] if np.ndim(gravity) == 2 else gravity
+            sol.lam[i, :n] = _multipliers(model, workspaces[i], ws.head(n)[0], sol, i, n, fd, fdd, g,
                                           int(sol.polished[i]))
     return sol
 
@@ -838,7 +839,8 @@ def solve_runs(decomposition: Decomposition, models: Model | Sequence[Model], ti
     to continue from the reference pose here; `gravity`: the multipliers of inverse dynamics too
     (traj.lam; by each model's batched transposed solve); `workspaces`: each model's workspace (one
     for all when the models are one), None for fresh ones. Returns per run its Trajectory, or the
-    NumericalError it stops with, the samples before the stop in `exc.partial`."""
+    NumericalError it stops with, the samples before the stop in `exc.partial`. `gravity` may also
+    be one per run, (S, 2)."""
     settings = settings or K.KinematicSettings()
     times = np.asarray(times, dtype=float)
     S = len(functions)

@@ -293,59 +293,56 @@ def _grid(model: Model, request: RunRequest) -> _Grid:
     return _Grid(functions, driver_attrs, opts, opts.analysis or a.type, period, t_end, dt, K.time_grid(t_end, dt))
 
 
-def solve_together(requests: Sequence[RunRequest], workspace: Workspace | None = None
-                   ) -> tuple[dict[int, Trajectory | NumericalError], Workspace | None]:
+def solve_together(requests: Sequence[RunRequest]
+                   ) -> tuple[dict[int, Trajectory | NumericalError], dict[tuple, Workspace]]:
     """The kinematic solves of a sweep group's runs in one vectorised call (`constructive.solve_runs`):
-    the runs of one model (the group's) whose kinematic or inverse analysis the closed-form solver
-    takes, over one time grid of at most `SEGMENT` samples, each from its own assembly and
-    continuation to t = 0. Returns ({request index: its trajectory, or the error it stops with},
-    the model's workspace, which the group's runs go on with; None when the group's model does
-    not compile). A run left out (another grid or solver, a failure before its first sample, an
-    error of its request) is solved by `execute` alone, which then reports what went wrong."""
+    the runs whose kinematic or inverse analysis the closed-form solver takes, with one
+    decomposition (the same steps and branches: models of one topology with other lengths, or one
+    model with other driver settings), over one time grid of at most `SEGMENT` samples, each from its
+    own assembly and continuation to t = 0. Returns ({request index: its trajectory, or the error it
+    stops with}, {overrides: the workspace of their model}, which the group's runs go on with). A run
+    left out (another grid, solver or decomposition, a failure before its first sample, an error of
+    its request) is solved by `execute` alone, which then reports what went wrong."""
     from horseleg_cli.core.constructive import solve_runs
 
-    try:
-        model = workspace.model if workspace is not None else compile_model(
-            parse_spec(requests[0].text, requests[0].file, requests[0].overrides))
-    except HorselegError:
-        return {}, None
-    ws = workspace_for(model, workspace)
-    if not ws.decomposition.decomposable:
-        return {}, ws
-    chosen, grids, starts, assembled = [], [], [], None
+    workspaces: dict[tuple, Workspace] = {}
+    chosen, grids, starts, assembled = [], [], [], {}
     with _quiet_numerics():
         for request in requests:
+            key = request.overrides
             try:
+                if key not in workspaces:
+                    workspaces[key] = Workspace(compile_model(parse_spec(request.text, request.file, key)))
+                ws = workspaces[key]
+                model, d = ws.model, ws.decomposition
                 grid = _grid(model, request)
                 if (grid.analysis == "dynamic" or len(grid.times) > SEGMENT
                         or K.kinematic_method(model, ws, grid.options.kinematics)[0] != "constructive"
-                        or (grids and (grid.analysis != grids[0].analysis
-                                       or not np.array_equal(grid.times, grids[0].times)))):
+                        or not d.decomposable or (grids and not _alike(d, grid, chosen[0][1].decomposition, grids[0]))):
                     continue
-                assembled = assembled or assemble(model, request.file, workspace=ws)
-                q0 = K.initial_position(model, ws, grid.functions, float(grid.times[0]), assembled=assembled)
-            except ModelError:  # the group's model does not assemble: every run says so alone
-                return {}, ws
+                if key not in assembled:
+                    assembled[key] = assemble(model, request.file, workspace=ws)
+                q0 = K.initial_position(model, ws, grid.functions, float(grid.times[0]), assembled=assembled[key])
             except HorselegError:  # this run's own failure, which it reports alone
                 continue
-            chosen.append(request)
+            chosen.append((request, ws))
             grids.append(grid)
             starts.append(q0)
         if len(chosen) < 2:
-            return {}, ws
-        gravity = model.analysis.gravity if grids[0].analysis == "inverse" else None
-        results = solve_runs(ws.decomposition, model, grids[0].times, [g.functions for g in grids], starts=starts,
-                             gravity=gravity, workspaces=ws)
-    return {req.index: r for req, r in zip(chosen, results, strict=True)}, ws
+            return {}, workspaces
+        first = chosen[0][1]
+        gravity = np.array([ws.model.analysis.gravity for _, ws in chosen]) if grids[0].analysis == "inverse" else None
+        results = solve_runs(first.decomposition, [ws.model for _, ws in chosen], grids[0].times,
+                             [g.functions for g in grids], starts=starts, gravity=gravity,
+                             workspaces=[ws for _, ws in chosen])
+    return {req.index: r for (req, _), r in zip(chosen, results, strict=True)}, workspaces
 
 
-def stored(data: dict, store: str) -> dict:
-    """The datasets a run keeps under `store` (`STORES`)."""
-    if store == "all":
-        return data
-    return {k: v for k, v in data.items()
-            if not (k.startswith("bodies/") and k.endswith(("/qd", "/qdd")))
-            and not (k.startswith("joints/") and k.endswith(("/reaction", "/reaction_moment")))}
+def _alike(d, grid: _Grid, d0, grid0: _Grid) -> bool:
+    """Two runs one call solves: one structure and the same steps and branches, one analysis and
+    one time grid."""
+    return (d.key == d0.key and d.steps == d0.steps and grid.analysis == grid0.analysis
+            and np.array_equal(grid.times, grid0.times))
 
 
 def _solved(result: Trajectory | NumericalError, progress):
@@ -356,6 +353,15 @@ def _solved(result: Trajectory | NumericalError, progress):
     yield result
     if progress is not None:
         progress(len(result), len(result))
+
+
+def stored(data: dict, store: str) -> dict:
+    """The datasets a run keeps under `store` (`STORES`)."""
+    if store == "all":
+        return data
+    return {k: v for k, v in data.items()
+            if not (k.startswith("bodies/") and k.endswith(("/qd", "/qdd")))
+            and not (k.startswith("joints/") and k.endswith(("/reaction", "/reaction_moment")))}
 
 
 def assemble(model: Model, file: str, validating: bool = False, workspace: Workspace | None = None

@@ -236,16 +236,18 @@ def group_size(n_runs: int) -> int:
 
 @dataclass(frozen=True)
 class RunGroup:
-    """Consecutive runs of a sweep that share one model: the same text, file, overrides and options."""
+    """Consecutive runs of a sweep of one file and one set of options, whose overrides set the same
+    fields (to other values: other lengths, so other models of one topology, as a `--set` axis
+    gives) or none; runs with the same overrides share one model."""
 
     requests: tuple[RunRequest, ...]
 
 
 def grouped(requests: Iterable[RunRequest], size: int) -> Iterator[RunGroup]:
-    """The runs in order, in groups of up to `size` consecutive runs that share a model."""
+    """The runs in order, in groups of up to `size` consecutive runs of one kind (`RunGroup`)."""
     group: list[RunRequest] = []
     for request in requests:
-        if group and (len(group) >= size or not _same_model(group[0], request)):
+        if group and (len(group) >= size or not _same_kind(group[0], request)):
             yield RunGroup(tuple(group))
             group = []
         group.append(request)
@@ -253,32 +255,34 @@ def grouped(requests: Iterable[RunRequest], size: int) -> Iterator[RunGroup]:
         yield RunGroup(tuple(group))
 
 
-def _same_model(a: RunRequest, b: RunRequest) -> bool:
-    return (a.text, a.file, a.overrides, a.options) == (b.text, b.file, b.overrides, b.options)
+def _same_kind(a: RunRequest, b: RunRequest) -> bool:
+    return ((a.text, a.file, a.options, tuple(o.path for o in a.overrides))
+            == (b.text, b.file, b.options, tuple(o.path for o in b.overrides)))
 
 
 def run_group(group: RunGroup, compression: str | None = None,
               progress: Callable[[int, int], None] | None = None) -> Iterator[SweepResult]:
-    """The group's results in order, each as soon as it is done: one parse and compile for all, one
-    model and one workspace (so one LU plan), made by the group's first run and dropped with the
-    group. `compression`: hand the records back packed (`io.results.pack_run`). A stop signal ends
-    the run in progress as "interrupted" (with its samples when it came inside the time loop) and
-    the group with it. The group's kinematic solves are one vectorised call where the closed-form
-    solver takes them (`run.solve_together`); each run then makes its datasets and record."""
+    """The group's results in order, each as soon as it is done: one parse and compile per model
+    (the runs with the same overrides share one), one workspace per model (so one LU plan), made by
+    the first run that needs it and dropped with the group. `compression`: hand the records back
+    packed (`io.results.pack_run`). A stop signal ends the run in progress as "interrupted" (with
+    its samples when it came inside the time loop) and the group with it. The group's kinematic
+    solves are one vectorised call where the closed-form solver takes them alike
+    (`run.solve_together`); each run then makes its datasets and record."""
     try:
-        solved, workspace = solve_together(group.requests) if len(group.requests) > 1 else ({}, None)
+        solved, workspaces = solve_together(group.requests) if len(group.requests) > 1 else ({}, {})
     except KeyboardInterrupt:
         yield without_samples(group.requests[0], "interrupted", "interrupted before its first sample")
         return
     for request in group.requests:  # a failure of one run becomes its status, never the sweep's
         try:
             try:
-                outcome = execute(request, progress=progress, workspace=workspace,
+                outcome = execute(request, progress=progress, workspace=workspaces.get(request.overrides),
                                   solved=solved.pop(request.index, None))
             except HorselegError as exc:
                 result = without_samples(request, "error", str(exc).replace("\n", "; "))
             else:
-                workspace = outcome.workspace
+                workspaces[request.overrides] = outcome.workspace
                 record = outcome.record
                 if compression is not None:
                     from horseleg_cli.io.results import pack_run
