@@ -7,7 +7,6 @@ A run is described by `RunRequest` (picklable, so a worker process can take it) 
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import warnings
 from collections.abc import Callable, Sequence
@@ -25,68 +24,14 @@ from horseleg_cli.core.data import Trajectory
 from horseleg_cli.core.diagnostics import singular_pose
 from horseleg_cli.core.forces import energies
 from horseleg_cli.core.workspace import Workspace, workspace_for
-from horseleg_cli.errors import HorselegError, ModelError, NumericalError, RunInterrupted, SpecError, UsageError
+from horseleg_cli.errors import HorselegError, ModelError, NumericalError, RunInterrupted, SpecError
 from horseleg_cli.io.results import RunRecord, run_name
 from horseleg_cli.model.compile import Model, compile_model
 from horseleg_cli.spec.load import LoadedSpec, Override, parse_spec, suggest
+from horseleg_cli.spec.settings import RunOptions
 
-ANALYSES = ("kinematic", "inverse", "dynamic")
-KINEMATICS = ("auto", "constructive", "newton")  # --kinematics: the closed-form solver where it applies, or either
-# --store: "all" keeps every dataset of docs/results-format.md; "motion" (a sweep member's default) keeps
-# the poses, the points, the drivers, the energies, the joint angles and the violations, and drops the
-# body rates and the joint reactions (the half of a run's bytes no command reads but a user's own script)
-STORES = ("all", "motion")
-
-
-@dataclass(frozen=True)
-class RunOptions:
-    """Command-line choices; None means the file's default."""
-
-    analysis: str | None = None
-    t_end: float | None = None
-    dt: float | None = None
-    integrator: str | None = None
-    alpha: float | None = None
-    beta: float | None = None
-    rtol: float | None = None
-    atol: float | None = None
-    linear_solver: str = "auto"
-    kinematics: str = "auto"  # auto | constructive | newton: the position solver of kinematic and inverse runs
-    store: str = "all"  # all | motion: the datasets a run keeps (`STORES`, `stored`)
-
-    def validate(self) -> RunOptions:
-        """Refuse values that make no sense, before anything runs (exit code 2)."""
-        from horseleg_cli.core.dynamics import INTEGRATORS
-
-        def positive(name: str, value: float | None) -> None:
-            if value is not None and not (math.isfinite(value) and value > 0):
-                raise UsageError(f"--{name.replace('_', '-')} must be a positive finite number (got {value})")
-
-        for name in ("t_end", "dt", "rtol", "atol"):
-            positive(name, getattr(self, name))
-        for name in ("alpha", "beta"):
-            v = getattr(self, name)
-            if v is not None and not (math.isfinite(v) and v >= 0):
-                raise UsageError(f"--{name} must be a finite number >= 0 (got {v})")
-        if self.analysis is not None and self.analysis not in ANALYSES:
-            raise UsageError(f"unknown --analysis '{self.analysis}' (allowed: {', '.join(ANALYSES)})")
-        if self.integrator is not None and self.integrator not in INTEGRATORS:
-            raise UsageError(f"unknown --integrator '{self.integrator}' (allowed: {', '.join(INTEGRATORS)})")
-        if self.linear_solver not in ("auto", "dense", "sparse"):
-            raise UsageError(f"unknown --linear-solver '{self.linear_solver}' (allowed: auto, dense, sparse)")
-        if self.kinematics not in KINEMATICS:
-            raise UsageError(f"unknown --kinematics '{self.kinematics}' (allowed: {', '.join(KINEMATICS)})")
-        if self.store not in STORES:
-            raise UsageError(f"unknown --store '{self.store}' (allowed: {', '.join(STORES)})")
-        return self
-
-    def given(self) -> dict[str, Any]:
-        """The options the user set, for the run's attributes."""
-        return {
-            k: v
-            for k, v in dataclasses.asdict(self).items()
-            if v is not None and not (k in ("linear_solver", "kinematics") and v == "auto") and k != "store"
-        }
+__all__ = ["RunOptions", "RunOutcome", "RunRequest", "assemble", "datasets", "execute", "period_of",
+           "resolve_drivers", "solve_together", "stored"]
 
 
 @dataclass(frozen=True)
@@ -201,18 +146,11 @@ def execute(request: RunRequest, progress: Callable[[int, int], None] | None = N
     ws = workspace_for(model, workspace)
     grid = _grid(model, request)
     functions, driver_attrs, opts, analysis = grid.functions, grid.driver_attrs, grid.options, grid.analysis
-    period, t_end, dt, times = grid.period, grid.t_end, grid.dt, grid.times
-    a = model.analysis
-    settings = D.DynamicSettings(
-        integrator=opts.integrator or a.integrator,
-        alpha=a.alpha if opts.alpha is None else opts.alpha,
-        beta=(a.beta if opts.alpha is None else None) if opts.beta is None else opts.beta,
-        rtol=_first(opts.rtol, a.rtol),
-        atol=_first(opts.atol, a.atol),
-        linear_solver=opts.linear_solver,
-    )
-    gravity = a.gravity
-    method = {"newton": "batched"}.get(opts.kinematics, opts.kinematics)
+    period, t_end, dt, times, merged = grid.period, grid.t_end, grid.dt, grid.times, grid.merged
+    settings = D.DynamicSettings(integrator=merged.integrator, alpha=merged.alpha, beta=merged.beta,
+                                 rtol=merged.rtol, atol=merged.atol, linear_solver=merged.linear_solver)
+    gravity = merged.gravity
+    method = {"newton": "batched"}.get(merged.kinematics, merged.kinematics)
     status, message, details, code = "ok", "", [], 0
     out = _Output(sink, _tail_rows(period, dt))
     if solved is not None:
@@ -252,7 +190,7 @@ def execute(request: RunRequest, progress: Callable[[int, int], None] | None = N
     if analysis == "dynamic":
         attrs.update(integrator=settings.integrator, alpha=settings.alpha, beta=settings.beta_value)
     else:
-        attrs["kinematics"] = K.kinematic_method(model, ws, opts.kinematics)[0]
+        attrs["kinematics"] = K.kinematic_method(model, ws, merged.kinematics)[0]
         if settings.integrator not in D.FIXED_STEP:
             attrs.update(rtol=settings.rtol, atol=settings.atol)
     attrs["store"] = opts.store
@@ -268,11 +206,12 @@ def execute(request: RunRequest, progress: Callable[[int, int], None] | None = N
 
 @dataclass(frozen=True)
 class _Grid:
-    """What a request asks of its model: driver functions, options, analysis and time grid."""
+    """What a request asks of its model: driver functions, options, settings, analysis, time grid."""
 
     functions: Any
     driver_attrs: dict
     options: RunOptions
+    merged: Any  # spec.settings.Settings: the file's settings with the request's on top
     analysis: str
     period: float | None
     t_end: float
@@ -283,14 +222,14 @@ class _Grid:
 def _grid(model: Model, request: RunRequest) -> _Grid:
     functions, driver_attrs = resolve_drivers(model, request.drivers)
     opts = request.options.validate()
-    a = model.analysis
+    merged = model.analysis.merged(opts)  # the file's settings with the request's on top (spec.settings)
     period = period_of(model, functions)
-    t_end = _first(opts.t_end, a.t_end, period, 1.0)
-    dt = _first(opts.dt, a.dt)
+    t_end = _first(merged.t_end, period, 1.0)
+    dt = merged.dt
     from horseleg_cli.simulation.budget import check_run  # refuse a run over budget before its grid exists
 
     check_run(model, t_end, dt)
-    return _Grid(functions, driver_attrs, opts, opts.analysis or a.type, period, t_end, dt, K.time_grid(t_end, dt))
+    return _Grid(functions, driver_attrs, opts, merged, merged.analysis, period, t_end, dt, K.time_grid(t_end, dt))
 
 
 def solve_together(requests: Sequence[RunRequest]
@@ -317,7 +256,7 @@ def solve_together(requests: Sequence[RunRequest]
                 model, d = ws.model, ws.decomposition
                 grid = _grid(model, request)
                 if (grid.analysis == "dynamic" or len(grid.times) > SEGMENT
-                        or K.kinematic_method(model, ws, grid.options.kinematics)[0] != "constructive"
+                        or K.kinematic_method(model, ws, grid.merged.kinematics)[0] != "constructive"
                         or not d.decomposable or (grids and not _alike(d, grid, chosen[0][1].decomposition, grids[0]))):
                     continue
                 if key not in assembled:
@@ -331,7 +270,7 @@ def solve_together(requests: Sequence[RunRequest]
         if len(chosen) < 2:
             return {}, workspaces
         first = chosen[0][1]
-        gravity = np.array([ws.model.analysis.gravity for _, ws in chosen]) if grids[0].analysis == "inverse" else None
+        gravity = np.array([g.merged.gravity for g in grids]) if grids[0].analysis == "inverse" else None
         results = solve_runs(first.decomposition, [ws.model for _, ws in chosen], grids[0].times,
                              [g.functions for g in grids], starts=starts, gravity=gravity,
                              workspaces=[ws for _, ws in chosen])
