@@ -711,3 +711,46 @@ def test_a_run_that_locks_up_stops_alike_by_either_solver():
         calm = condition(model, b.q, b.f) <= 100.0
         _assert_same_datasets(model, cons.record.datasets, newton.record.datasets, calm)
     assert statuses - {"ok"}  # some level does stop
+
+
+# ------------------------------------------------------ which solver a run gets, and why
+def test_a_triad_falls_back_to_newton_and_validate_names_where_the_construction_stopped(tmp_path):
+    """validate --json says which solver a mechanism gets and why; the triad's runs are Newton's (the
+    results file says so), the others' the closed form's; forcing the closed form on the triad is a
+    model error naming the joints."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from horseleg_cli.cli.app import app
+    from horseleg_cli.errors import ExitCode
+
+    runner = CliRunner()
+    src = tmp_path / "triad.yaml"
+    src.write_text(TRIAD)
+    res = runner.invoke(app, ["validate", str(src), "--json", "--pose-only"])  # it locks up at 3 degrees of crank
+    assert res.exit_code == 0, res.stderr
+    report = json.loads(res.stdout)
+    k = report["kinematics"]
+    assert k["method"] == "newton" and k["reason"] == "triad"
+    assert {"A", "Q1", "Q2"} <= set(k["joints"]) and "triad" in k["message"]
+    text = runner.invoke(app, ["validate", str(src), "--pose-only"])
+    line = next(x for x in text.stdout.splitlines() if "kinematics:" in x)
+    assert "Newton-Raphson" in line and "triad" in line
+    jansen = runner.invoke(app, ["validate", str(MECHANISMS / "theo_jansen.yaml"), "--json", "--pose-only"])
+    k = json.loads(jansen.stdout)["kinematics"]
+    assert k["method"] == "constructive" and k["message"] == ("crank at O, RRR dyad at U, RRR dyad at L, "
+                                                              "RRR dyad at K")
+    for source, forced, method in ((src, "auto", "newton"), (MECHANISMS / "theo_jansen.yaml", "auto", "constructive"),
+                                   (MECHANISMS / "theo_jansen.yaml", "newton", "newton")):
+        out = tmp_path / f"{method}.h5"
+        res = runner.invoke(app, ["simulate", str(source), "--t-end", "0.1", "--kinematics", forced, "-o", str(out),
+                                  "--force"])
+        assert res.exit_code == 0, res.stderr
+        info = json.loads(runner.invoke(app, ["info", str(out), "--json"]).stdout)
+        assert info["runs"][0]["attrs"]["kinematics"] == method
+        shown = runner.invoke(app, ["info", str(out)]).stdout
+        assert {"newton": "kinematics: Newton-Raphson", "constructive": "kinematics: closed form"}[method] in shown
+    res = runner.invoke(app, ["simulate", str(src), "--kinematics", "constructive", "-o", str(tmp_path / "x.h5")])
+    assert res.exit_code == ExitCode.MODEL and "no closed-form solution" in res.stderr and "Q1" in res.stderr
+    assert not (tmp_path / "x.h5").exists()

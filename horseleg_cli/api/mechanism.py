@@ -236,11 +236,30 @@ def validate(mechanism: Mechanism | str | PathLike, *, pose_only: bool = False) 
         "free_bodies": report.free_bodies,
         "end_effector": model.end_effector,
         "loops": list(model.loops),
+        "kinematics": kinematics_report(model),
         "cycle": None if cycles is None else [
             {"levels": dict(c.levels), "status": c.status, "message": c.message, "details": c.details,
              "t_end": c.t_end, "samples": c.samples} for c in cycles],
         "warnings": warnings,
     }
+
+
+def kinematics_report(model) -> dict[str, Any]:
+    """Which position solver a kinematic or inverse run of `model` gets, and why, for `validate`:
+    {"method": "constructive" (the closed form: "message" names its steps, "steps" describes them) or "newton" (the
+    model does not decompose: "reason", "message", and the "joints" and "bodies" where the
+    construction stopped)}; docs/closed-form-kinematics.md tells what each reason asks of a file."""
+    from horseleg_cli.model.decompose import CrankStep, DyadStep, decompose
+
+    d = decompose(model)
+    if d.decomposable:
+        short = [f"crank at {s.joints[0]}" if isinstance(s, CrankStep) else
+                 f"{s.pair} dyad at {s.point}" if isinstance(s, DyadStep) else f"slotted lever at {s.joints[0]}"
+                 for s in d.steps]
+        return {"method": "constructive", "reason": None, "message": ", ".join(short), "joints": [], "bodies": [],
+                "steps": d.describe()}
+    return {"method": "newton", "reason": d.reason, "message": d.message, "joints": list(d.joints),
+            "bodies": list(d.bodies), "steps": []}
 
 
 def validation_error(report: dict[str, Any]) -> NumericalError | None:

@@ -59,6 +59,7 @@ def simulate(
     rtol: float | None = None,
     atol: float | None = None,
     linear_solver: str = "auto",
+    kinematics: str = "auto",
     drivers: DriverSettings = None,
     set: Overrides = None,  # noqa: A002 (the command line's --set)
     output: str | PathLike | None = None,
@@ -71,7 +72,10 @@ def simulate(
     """Run one analysis ("kinematic", "inverse" or "dynamic"; default the file's) and return the
     run. Each setting left None is the mechanism file's (`analysis:` block), else its default
     (spec.settings). `drivers` holds drivers at a level or value ({"L3": "max"}; numbers in the
-    file's units); `set` overrides fields as `--set` does.
+    file's units); `set` overrides fields as `--set` does. `kinematics` ("auto", "constructive",
+    "newton"): the position solver of a kinematic or inverse run; "auto" takes the closed-form one
+    when the mechanism decomposes (`Mechanism.kinematics` says whether it does), Newton-Raphson
+    otherwise; the run's attribute `kinematics` says which ran.
 
     With `output`, the run is written to that results file as it is solved (an existing file needs
     `force`) and the Result reads its datasets from there; a run that stops early still writes its
@@ -93,7 +97,7 @@ def simulate(
             raise UsageError(f"unknown compression '{compression}' (allowed: {', '.join(COMPRESSIONS)})")
         out = check_output(output, force, inputs=[path] if path is not None else [], what="results")
     options = RunOptions(analysis=analysis, t_end=t_end, dt=dt, integrator=integrator, alpha=alpha, beta=beta,
-                         rtol=rtol, atol=atol, linear_solver=linear_solver).validate()
+                         rtol=rtol, atol=atol, linear_solver=linear_solver, kinematics=kinematics).validate()
     settings = _driver_settings(drivers)
     with _limits(budget):
         if isinstance(mechanism, Mechanism) and overrides == mechanism.overrides:
@@ -208,6 +212,8 @@ def sweep(
     t_end: float | None = None,
     jobs: int = 1,
     scheduler: str | None = None,
+    kinematics: str = "auto",
+    store: str = "motion",
     ground_tolerance: str | float | None = None,
     ground_line: float | None = None,
     stance_direction: str | None = None,
@@ -228,7 +234,9 @@ def sweep(
     results file stores). With `output` each run is written to that file as it arrives, with the /sweep
     table at the end, and the Results read their datasets from there. `on_start(total)` and
     `on_result(result)` report progress. `axes` are prebuilt axes (simulation.sweep.parse_axis),
-    after those of `drivers` and `set`."""
+    after those of `drivers` and `set`. `kinematics`: as `simulate`'s. `store`: what each run keeps,
+    "motion" (the default: every dataset but the body rates and the joint reactions, which no command
+    reads; docs/results-format.md) or "all"."""
     from horseleg_cli.analysis.ground import ground_rule, spec_of
     from horseleg_cli.io.outputs import check_output
     from horseleg_cli.io.results import COMPRESSIONS
@@ -243,7 +251,8 @@ def sweep(
     all_axes = [*axes_of(drivers, set), *(axes or [])]
     if not all_axes:
         raise UsageError("nothing to sweep: give drivers={NAME: VALUES} or set={PATH: VALUES}")
-    options = RunOptions(analysis=analysis, t_end=t_end, dt=dt, integrator=integrator).validate()
+    options = RunOptions(analysis=analysis, t_end=t_end, dt=dt, integrator=integrator, kinematics=kinematics,
+                         store=store).validate()
     spec = spec_of(text)
     rule = ground_rule(spec, ground_tolerance, ground_line, stance_direction, names=names)
     command = command or _call_text("sweep", file, drivers=drivers, set=set, analysis=analysis, dt=dt, t_end=t_end,

@@ -14,7 +14,7 @@ import typer
 
 from horseleg_cli.errors import SpecError, UsageError, printable
 from horseleg_cli.simulation.budget import Budget
-from horseleg_cli.spec.settings import ANALYSES, INTEGRATORS, LINEAR_SOLVERS
+from horseleg_cli.spec.settings import ANALYSES, INTEGRATORS, KINEMATICS, LINEAR_SOLVERS, STORES
 
 JsonOpt = Annotated[bool, typer.Option("--json", help="print machine-readable JSON on stdout")]
 ForceOpt = Annotated[bool, typer.Option("--force", help="overwrite an existing output file")]
@@ -30,6 +30,14 @@ ResultsArg = Annotated[Path, typer.Argument(help="results file (.h5)")]
 AnalysisOpt = Annotated[str | None, typer.Option(help=f"{' | '.join(ANALYSES)} (default: the file's)")]
 IntegratorOpt = Annotated[str | None, typer.Option(help=" | ".join(INTEGRATORS))]
 LinearSolverOpt = Annotated[str, typer.Option("--linear-solver", help=" | ".join(LINEAR_SOLVERS))]
+KinematicsOpt = Annotated[
+    str, typer.Option("--kinematics", help=f"{' | '.join(KINEMATICS)}: the position solver of kinematic and inverse "
+                      "runs (auto: closed form where the mechanism decomposes, else Newton-Raphson)")
+]
+StoreOpt = Annotated[
+    str, typer.Option("--store", help=f"{' | '.join(STORES)}: the datasets each run keeps (motion: all but the "
+                      "body rates and joint reactions; docs/results-format.md)")
+]
 JobsOpt = Annotated[int, typer.Option("--jobs", min=1, help="parallel local processes")]
 SchedulerOpt = Annotated[str | None, typer.Option("--scheduler", help="address of a Dask distributed scheduler")]
 

@@ -221,6 +221,12 @@ def print_validation(report: dict) -> None:
         f"after drivers: {report['mobility_after_drivers']}; rank of Phi_q at the assembled pose: "
         f"{report['rank']} of {report['constraint_rows']} rows"
     )
+    k = report.get("kinematics")
+    if k is not None:
+        if k["method"] == "constructive":
+            out.print(f"  kinematics: closed form ({shown(k['message'])})")
+        else:
+            out.print(f"  kinematics: Newton-Raphson; no closed form ({k['reason']}): {shown(k['message'])}")
     if cycles is None:
         out.print("  cycle: not checked (--pose-only)")
     elif not cycles:
@@ -254,6 +260,11 @@ def print_info(data: dict, all_datasets: bool = False) -> None:
                 f"  the last step is short: {fmt(r['last_step'], 6)} s (t_end is not a whole number of dt; "
                 "the time grid always ends at t_end)"
             )
+        if at.get("kinematics") or at.get("store"):
+            solver = {"constructive": "closed form", "newton": "Newton-Raphson"}.get(at.get("kinematics"))
+            out.print("  " + ", ".join(x for x in (f"kinematics: {solver}" if solver else "",
+                                                    f"stored: {shown(at.get('store'))}" if at.get("store") else "")
+                                       if x))
         params = at.get("parameters") or {}
         if params:
             out.print("  parameters: " + ", ".join(f"{shown(k)}={shown(fmt(v))}" for k, v in params.items()))

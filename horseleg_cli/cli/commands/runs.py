@@ -22,6 +22,7 @@ from horseleg_cli.cli.options import (
     IntegratorOpt,
     JobsOpt,
     JsonOpt,
+    KinematicsOpt,
     LinearSolverOpt,
     MaxBodiesOpt,
     MaxMemoryOpt,
@@ -30,6 +31,7 @@ from horseleg_cli.cli.options import (
     SchedulerOpt,
     SetOpt,
     StanceDirOpt,
+    StoreOpt,
     budget_of,
     check_compression,
     command_line,
@@ -53,6 +55,7 @@ def simulate(
     rtol: Annotated[float | None, typer.Option(help="relative tolerance of adaptive integrators")] = None,
     atol: Annotated[float | None, typer.Option(help="absolute tolerance of adaptive integrators")] = None,
     linear_solver: LinearSolverOpt = "auto",
+    kinematics: KinematicsOpt = "auto",
     driver: Annotated[
         list[str] | None, typer.Option("--driver", help="hold a driver: NAME=LEVEL or NAME=VALUE (file units)")
     ] = None,
@@ -74,7 +77,8 @@ def simulate(
     limits = budget_of(max_samples, max_memory, max_bodies=max_bodies)
     with ProgressBar(f"simulating {file.name}", 1) as bar:
         res = run(file, analysis=analysis, dt=dt, t_end=t_end, integrator=integrator, alpha=alpha, beta=beta,
-                  rtol=rtol, atol=atol, linear_solver=linear_solver, drivers=drivers, set=set_, output=out_path,
+                  rtol=rtol, atol=atol, linear_solver=linear_solver, kinematics=kinematics, drivers=drivers, set=set_,
+                  output=out_path,
                   force=force, compression=compression, progress=bar.update, budget=limits,
                   command=command_line(ctx))
     rule = res.ground_rule()
@@ -108,6 +112,8 @@ def sweep(
     integrator: Annotated[str | None, typer.Option(help="integrator for dynamic runs")] = None,
     dt: Annotated[float | None, typer.Option(help="time step, s")] = None,
     t_end: Annotated[float | None, typer.Option("--t-end", help="end time, s")] = None,
+    kinematics: KinematicsOpt = "auto",
+    store: StoreOpt = "motion",
     ground_tolerance: GroundTolOpt = None,
     ground_line: GroundLineOpt = None,
     stance_direction: StanceDirOpt = None,
@@ -141,10 +147,10 @@ def sweep(
             bar[0].note(f"[{done[0]}/{bar[0].total}] {res.name}: {res.status}")
 
         runs = run_sweep(file, axes=axes, analysis=analysis, integrator=integrator, dt=dt, t_end=t_end, jobs=jobs,
-                         scheduler=scheduler, ground_tolerance=ground_tolerance, ground_line=ground_line,
-                         stance_direction=stance_direction, output=output, force=force, compression=compression,
-                         on_start=start, on_result=take, budget=limits, command=command_line(ctx),
-                         names=GROUND_NAMES)
+                         scheduler=scheduler, kinematics=kinematics, store=store, ground_tolerance=ground_tolerance,
+                         ground_line=ground_line, stance_direction=stance_direction, output=output, force=force,
+                         compression=compression, on_start=start, on_result=take, budget=limits,
+                         command=command_line(ctx), names=GROUND_NAMES)
     entries = runs.entries
     if as_json:
         emit_json(clean_json(runs.to_json()))
