@@ -200,3 +200,54 @@ def test_a_group_of_other_lengths_is_one_call_and_gives_the_runs_executed_one_by
             got = result.record.datasets[path][0]
             scale = max(1.0, float(np.max(np.abs(arr)))) if arr.size else 1.0
             assert np.max(np.abs(got - arr), initial=0.0) <= 1e-12 * scale, path
+
+
+def test_every_reader_works_on_a_sweep_stored_by_default(tmp_path):
+    """A sweep member keeps the motion by default (no body rates, no joint reactions: half the bytes)
+    and says so (`store`); summary, every plot kind, animate, export and a check's path target read
+    such a file; `--store all` keeps every dataset, the same numbers."""
+    import json
+
+    import yaml
+
+    from horseleg_cli.cli.app import app
+    from horseleg_cli.simulation.run import stored
+
+    files = {}
+    for store in ("motion", "all"):
+        out = tmp_path / f"{store}.h5"
+        extra = [] if store == "motion" else ["--store", "all"]
+        res = runner.invoke(app, ["sweep", str(HORSE), "--l3", "0.0951582761734:0.165460990836:2", "--analysis",
+                                  "inverse", "-o", str(out), *extra])
+        assert res.exit_code == 0, res.stderr
+        files[store] = out
+    with ResultsFile(files["motion"]) as lean, ResultsFile(files["all"]) as full:
+        for run in full.run_names:
+            assert (lean.run_attrs(run)["store"], full.run_attrs(run)["store"]) == ("motion", "all")
+            everything = [p for p, *_ in full.list_datasets(run)]
+            kept = [p for p, *_ in lean.list_datasets(run)]
+            assert kept == list(stored(dict.fromkeys(everything), "motion"))
+            assert not any(p.endswith(("/qd", "/qdd", "/reaction")) for p in kept)
+            assert any(p.startswith("bodies/") for p in kept) and any(p.endswith("/effort") for p in kept)
+            for p in kept:
+                np.testing.assert_array_equal(lean.dataset(run, p), full.dataset(run, p), err_msg=p)
+    assert files["motion"].stat().st_size < 0.7 * files["all"].stat().st_size
+    lean = str(files["motion"])
+    summary = runner.invoke(app, ["summary", lean, "--json"])
+    assert summary.exit_code == 0, summary.stderr
+    assert len(json.loads(summary.stdout)["runs"]) == 2
+    res = runner.invoke(app, ["plot", lean, "--kind", "all", "-o", str(tmp_path / "figures")])
+    assert res.exit_code == 0, res.stderr
+    assert {p.stem.split("_")[-1] for p in (tmp_path / "figures").iterdir()} >= {"mechanism", "trajectory",
+                                                                                  "kinematics", "torque", "metrics"}
+    res = runner.invoke(app, ["animate", lean, "-o", str(tmp_path / "cycle.gif"), "--frames", "4"])
+    assert res.exit_code == 0, res.stderr
+    res = runner.invoke(app, ["export", lean, "--csv", str(tmp_path / "csv")])
+    assert res.exit_code == 0, res.stderr
+    assert list((tmp_path / "csv").rglob("*.csv"))
+    targets = tmp_path / "targets.yaml"
+    targets.write_text(yaml.safe_dump({"schema_version": 1, "targets": [
+        {"path": {"point": "G", "reference": str(files["motion"]), "run": 1}, "tolerance": 1e-6,
+         "drivers": {"L3": 0.165460990836}, "analysis": "inverse"}]}))
+    res = runner.invoke(app, ["check", str(HORSE), "--targets", str(targets)])
+    assert res.exit_code == 0, res.stdout + res.stderr
