@@ -79,3 +79,39 @@ def test_the_api_names_are_the_functions_even_after_their_subpackages_load():
     from horseleg_cli import fit
 
     assert fit is workflows.fit
+
+
+def modules_after(args: list[str], cwd: Path = ROOT) -> set[str]:
+    """Every module in sys.modules after `horseleg ARGS` ran in a fresh interpreter (off a terminal)."""
+    code = (
+        "import sys\n"
+        f"sys.argv = ['horseleg', *{args!r}]\n"
+        "from horseleg_cli.cli.app import main\n"
+        "try:\n    main()\nexcept SystemExit:\n    pass\n"
+        "print(sorted(sys.modules), file=sys.stderr)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True, timeout=120)
+    return set(ast.literal_eval(proc.stderr.strip().splitlines()[-1]))
+
+
+def test_simulate_imports_what_a_run_needs_and_no_more(tmp_path):
+    """`simulate --analysis inverse` (the closed-form solver, the multipliers, an HDF5 file, the
+    metrics table) loads numpy, pydantic, yaml, h5py, typer and rich's console, and none of the
+    optional weight: no scipy package (LAPACK comes from its extension alone), no figures, Dask,
+    fitting or checking code, no progress bar off a terminal; a file without an `expect:` block
+    does not build the targets' schema. The bound on the number of modules is generous (a quarter
+    above today's), so that a new heavy import shows up here, not as a slow start."""
+    text = (ROOT / "mechanisms" / "theo_jansen.yaml").read_text()
+    src = tmp_path / "jansen.yaml"
+    src.write_text(text[: text.index("\nexpect:")] + "\n")
+    loaded = modules_after(["simulate", str(src), "--analysis", "inverse", "--t-end", "0.1", "-o",
+                            str(tmp_path / "j.h5")])
+    assert (tmp_path / "j.h5").exists()
+    assert {"numpy", "h5py", "yaml", "pydantic", "typer", "rich.console"} <= loaded
+    heavy = {"scipy", "scipy.linalg", "scipy.sparse", "scipy.optimize", "scipy.integrate", "matplotlib", "dask",
+             "distributed", "rich.progress", "horseleg_cli.spec.targets"}
+    assert not heavy & loaded
+    ours = {m for m in loaded if m.startswith("horseleg_cli.")}
+    assert not {m for m in ours if m.startswith(("horseleg_cli.fit.", "horseleg_cli.check.", "horseleg_cli.figures.",
+                                                 "horseleg_cli.classification."))}
+    assert len(ours) <= 90 and len(loaded) <= 700, (len(ours), len(loaded))

@@ -20,15 +20,6 @@ from horseleg_cli import __version__
 from horseleg_cli.cli.commands import check, classify, fit, mechanism, plot, results, runs
 from horseleg_cli.cli.console import err, shown
 
-app = typer.Typer(
-    name="horseleg",
-    help="Kinematic, inverse-dynamic and forward-dynamic simulation of planar closed-loop leg linkages.",
-    no_args_is_help=True,
-    pretty_exceptions_enable=False,
-    add_completion=False,
-    rich_markup_mode=None,
-)
-
 
 def version_callback(value: bool) -> None:
     if value:
@@ -36,7 +27,6 @@ def version_callback(value: bool) -> None:
         raise typer.Exit()
 
 
-@app.callback()
 def _root(
     version: Annotated[
         bool, typer.Option("--version", callback=version_callback, is_eager=True, help="print the version and exit")
@@ -46,9 +36,28 @@ def _root(
 
 
 # every command, in the order `--help` lists them
-for command in (mechanism.schema, mechanism.validate, runs.simulate, results.info, results.summary, runs.sweep,
-                classify.classify, check.check, fit.fit, plot.plot, plot.animate, plot.export):
-    app.command(name=command.__name__)(command)
+COMMANDS = (mechanism.schema, mechanism.validate, runs.simulate, results.info, results.summary, runs.sweep,
+            classify.classify, check.check, fit.fit, plot.plot, plot.animate, plot.export)
+
+
+def make_app(commands=COMMANDS) -> typer.Typer:
+    """The typer app with `commands` (typer turns each command's signature into click options when
+    the app runs: `main` gives it only the command it runs)."""
+    made = typer.Typer(
+        name="horseleg",
+        help="Kinematic, inverse-dynamic and forward-dynamic simulation of planar closed-loop leg linkages.",
+        no_args_is_help=True,
+        pretty_exceptions_enable=False,
+        add_completion=False,
+        rich_markup_mode=None,
+    )
+    made.callback()(_root)
+    for command in commands:
+        made.command(name=command.__name__)(command)
+    return made
+
+
+app = make_app()
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
@@ -72,7 +81,8 @@ def main() -> None:
     for stream in (sys.stdout, sys.stderr):
         if hasattr(stream, "reconfigure"):
             stream.reconfigure(errors="backslashreplace")  # a file name that is not UTF-8 still prints
-    app()
+    named = [c for c in COMMANDS if len(sys.argv) > 1 and c.__name__ == sys.argv[1]]
+    (make_app(named) if named else app)()
 
 
 if __name__ == "__main__":

@@ -22,7 +22,6 @@ from typing import Any
 import typer
 from rich.console import Console
 from rich.markup import escape
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from horseleg_cli.errors import ExitCode, HorselegError, visible
 from horseleg_cli.io.text import number_text
@@ -171,7 +170,9 @@ class ProgressBar:
         self._started = False
 
     def __enter__(self) -> ProgressBar:
-        if self.enabled:
+        if self.enabled:  # rich.progress only on a terminal (its import costs what the bar is worth there)
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
             self._progress = Progress(
                 TextColumn("{task.description}"),
                 BarColumn(),
@@ -223,6 +224,8 @@ class FitProgress:
 
     def __enter__(self) -> FitProgress:
         if self.live:
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
             self._progress = Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[info]}"),
                                       TimeElapsedColumn(), console=self.err, transient=True)
             self._progress.start()

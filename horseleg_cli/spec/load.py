@@ -172,10 +172,22 @@ def validate_data(data: Any, smap: SourceMap, text: str, file: str = "<text>",
     file once and validates a copy per candidate)."""
     for ov in overrides:
         apply_override(data, ov, file)
+    problems = []
     try:
         spec = MechanismSpec.model_validate(data)
     except ValidationError as exc:
-        raise SpecError(file, [_locate_pydantic(e, data, smap, overrides) for e in exc.errors()]) from None
+        problems += [_locate_pydantic(e, data, smap, overrides) for e in exc.errors()]
+    expect = data.get("expect") if isinstance(data, dict) else None
+    if expect is not None:  # the block's own schema (schema.MechanismSpec.expect), its errors with the others
+        try:
+            expect = _expectations().model_validate(expect)
+        except ValidationError as exc:
+            problems += [_locate_pydantic({**e, "loc": ("expect", *e["loc"])}, data, smap, overrides)
+                         for e in exc.errors()]
+    if problems:
+        raise SpecError(file, problems)
+    if expect is not None:
+        spec = spec.model_copy(update={"expect": expect})
     problems = [(where(smap, overrides, path), msg) for path, msg in check_names(spec)]
     if problems:
         raise SpecError(file, problems)
@@ -241,6 +253,8 @@ def _allowed_fields(parent: tuple, node: dict) -> set[str]:
                 model = ("union", part, False)
             elif part == "function":
                 model = ("union", "function", True)
+            elif model is schema.MechanismSpec and part == "expect":
+                model = _expectations()
             else:
                 field = model.model_fields.get(str(part))
                 ann = field.annotation if field is not None else None
@@ -269,8 +283,25 @@ def _no_such_field(node: Any, part: Any, upto: tuple, ov: Override, file: str) -
 
 
 # ------------------------------------------------------------------------- pydantic -> locations
+def _expectations() -> type[BaseModel]:
+    """The schema of an `expect:` block (loaded where a file has one, or an error needs its fields)."""
+    from horseleg_cli.spec.targets import Expectations
+
+    return Expectations
+
+
+def _field_model(model: type[BaseModel], part: Any) -> tuple[int, type[BaseModel] | None]:
+    """(container levels, model) that field `part` of `model` leads to (`_field_target`), the
+    mechanism's `expect:` block to its own schema."""
+    if model is MechanismSpec and part == "expect":
+        return 0, _expectations()
+    return _field_target(model.model_fields[part].annotation)
+
+
 def _all_field_names() -> set[str]:
-    from horseleg_cli.spec import targets  # the targets' fields too: an `expect:` block and targets files
+    """Every field name of the mechanism schema and of the targets' (an `expect:` block, targets
+    files): the candidates of a suggestion."""
+    from horseleg_cli.spec import targets
 
     names: set[str] = set()
     for obj in [*vars(schema).values(), *vars(targets).values()]:
@@ -278,8 +309,6 @@ def _all_field_names() -> set[str]:
             names.update(obj.model_fields)
     return names
 
-
-_ALL_FIELDS = _all_field_names()
 _UNION_WORD = {"bodies": "body", "joints": "joint", "drivers": "driver", "forces": "force", "function": "function"}
 
 
@@ -328,7 +357,7 @@ def _model_at(loc: Sequence[Any]) -> type[BaseModel] | None:
         if skip:
             skip -= 1
         elif model is not None and isinstance(part, str) and part in model.model_fields:
-            skip, model = _field_target(model.model_fields[part].annotation)
+            skip, model = _field_model(model, part)
         elif isinstance(part, str) and part in _TAGGED:
             model = _TAGGED[part]
         else:
@@ -394,7 +423,7 @@ def _locate_pydantic(
     if kind == "extra_forbidden":
         model = _model_at(err["loc"][:-1])
         allowed = list(model.model_fields) if model is not None else []
-        hint = suggest(str(field), allowed or _ALL_FIELDS)
+        hint = suggest(str(field), allowed or _all_field_names())
         guess = hint.split("'")[1] if hint else ""
         msg = f"unknown field '{field}'{hint}{_described(model, guess)}"
         if allowed:

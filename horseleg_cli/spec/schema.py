@@ -9,12 +9,11 @@ Field order and docstrings matter: they become the JSON Schema that editors show
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
 from horseleg_cli.spec.settings import ANALYSES, DEFAULTS, INTEGRATORS, STANDARD_GRAVITY, Settings
-from horseleg_cli.spec.targets import Expectations
 from horseleg_cli.spec.types import Finite, NonNegative, Positive, SchemaVersion, Text
 from horseleg_cli.spec.units import ANGLE, LENGTH, MASS
 
@@ -23,6 +22,9 @@ GROUND = "ground"
 
 Vec2 = tuple[Finite, Finite]
 Name = Annotated[str, Field(min_length=1, max_length=80, pattern=r"^[A-Za-z_][A-Za-z0-9_.\-]*$")]
+
+
+EXPECT_DESCRIPTION = "targets `horseleg check` evaluates on this file (see horseleg_cli.spec.targets)"
 
 
 class Strict(BaseModel):
@@ -290,6 +292,7 @@ class MechanismSpec(Strict):
     loops: dict[Name, Loop] = Field(default_factory=dict)
     analysis: Analysis = Analysis()
     gait: Gait = Gait()
-    expect: Expectations | None = Field(
-        None, description="targets `horseleg check` evaluates on this file (see horseleg_cli.spec.targets)"
-    )
+    # an `expect:` block is validated by its own schema (`spec.targets.Expectations`), which
+    # `spec.load` applies where a file has one: building that schema is a third of the cost of
+    # loading pydantic's models, and most files and runs have no such block
+    expect: Any = Field(None, description=EXPECT_DESCRIPTION)
