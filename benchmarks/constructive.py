@@ -57,6 +57,7 @@ def main() -> None:
     from horseleg_cli.core import constructive as CS
     from horseleg_cli.core import jacobian as J
     from horseleg_cli.core import kinematics as K
+    from horseleg_cli.core.workspace import Workspace
     from horseleg_cli.model.decompose import decompose
 
     text = (MECH / "theo_jansen.yaml").read_text()
@@ -138,7 +139,7 @@ def main() -> None:
         for S in sizes:
             geom = CS.geometry(d, models[:S])
             block = np.empty((3, S, 3 * model.n_bodies, n))
-            ws = CS.Workspace(models[0], n)
+            ws = Workspace(models[0])  # its guard buffers serve every set
             sys.stderr.write(f"timing S = {S}, N = {n} ...\n")
             m = interleaved({
                 "evaluate": lambda geom=geom, block=block, Fn=Fn, Fdn=Fdn, Fddn=Fddn:
