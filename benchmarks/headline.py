@@ -242,7 +242,7 @@ def sweep_breakdown(count: int) -> list[list]:
     model = compile_model(parse_spec(text, HORSE))
     lv = model.driver("L3").levels
     reqs = S.plan(text, HORSE, [S.parse_axis("driver", f"L3={lv['min']!r}:{lv['max']!r}:{count}")],
-                  X.RunOptions(analysis="inverse"))
+                  X.RunOptions(analysis="inverse", store="motion"))  # what `sweep` stores by default
     group = next(S.grouped(reqs, S.group_size(len(reqs))))
     rule = ground_rule(text)
     stages: dict[str, list[float]] = {}
