@@ -734,6 +734,9 @@ def test_a_triad_falls_back_to_newton_and_validate_names_where_the_construction_
     k = report["kinematics"]
     assert k["method"] == "newton" and k["reason"] == "triad"
     assert {"A", "Q1", "Q2"} <= set(k["joints"]) and "triad" in k["message"]
+    import horseleg_cli as hl
+
+    assert hl.load(src).kinematics == k  # the API's word is validate's
     text = runner.invoke(app, ["validate", str(src), "--pose-only"])
     line = next(x for x in text.stdout.splitlines() if "kinematics:" in x)
     assert "Newton-Raphson" in line and "triad" in line

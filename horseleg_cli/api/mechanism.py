@@ -117,6 +117,12 @@ class Mechanism:
         """The file's units, e.g. {"length": "mm", "angle": "deg", "mass": "kg"}."""
         return self.spec.units.model_dump()
 
+    @property
+    def kinematics(self) -> dict[str, Any]:
+        """The position solver its kinematic and inverse runs get, and why (`kinematics_report`):
+        {"method": "constructive" | "newton", "reason", "message", "joints", "bodies", "steps"}."""
+        return kinematics_report(self.model)
+
     @cached_property
     def written_spec(self):
         """The spec of the text as written, without the overrides: what a results file stores, so
