@@ -733,7 +733,10 @@ def _multipliers(model: Model, ws: Workspace, data, sol: Solution, i: int, n: in
     q, qd, qdd = sol.q[i, :n], sol.qd[i, :n], sol.qdd[i, :n]
     if polished:  # the guard moved some poses: evaluate them all again
         update_positions(model, data, q)
-    update_velocities(model, data, qd)
+    if model.needs_point_velocities:
+        update_velocities(model, data, qd)
+    else:  # the forces read the body rates at most (the centripetal terms are gamma's)
+        data.qd[...] = qd
     set_drivers(data, None, (fd[i] if fd.ndim == 3 else fd)[:n], (fdd[i] if fdd.ndim == 3 else fdd)[:n])
     data.gravity = np.asarray(gravity, dtype=float)
     rhs = evaluate_forces(model, data) - mass_diagonal(model) * qdd
