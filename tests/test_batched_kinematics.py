@@ -20,6 +20,7 @@ from test_kinematics import DT, PERIOD, _lockup_text, _parallelogram_text, fourb
 
 from horseleg_cli.core import constraints as C
 from horseleg_cli.core import kinematics as K
+from horseleg_cli.core import newton as NR
 from horseleg_cli.core.jacobian import column_scale, row_scales
 from horseleg_cli.errors import BranchJumpError, LockupError, NumericalError
 from horseleg_cli.model.compile import compile_model
@@ -238,7 +239,7 @@ def test_seeds_on_the_other_branch_send_the_samples_to_the_sequential_pass(monke
             seeds[window] = _fourbar_pose(model, crossed[0][0], crossed[1][0], A0, B0)
         return seeds
 
-    monkeypatch.setattr(K, "hermite", wrong_branch)
+    monkeypatch.setattr(NR, "hermite", wrong_branch)  # where the batched pass finds it
     bat = K.solve_kinematics(model, None, times, method="batched")
     assert bat.stats["sequential_samples"] >= 299  # the window, re-solved in time order
     assert bat.stats["batched_samples"] > 0.8 * len(times)

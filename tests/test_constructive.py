@@ -757,3 +757,18 @@ def test_a_triad_falls_back_to_newton_and_validate_names_where_the_construction_
     res = runner.invoke(app, ["simulate", str(src), "--kinematics", "constructive", "-o", str(tmp_path / "x.h5")])
     assert res.exit_code == ExitCode.MODEL and "no closed-form solution" in res.stderr and "Q1" in res.stderr
     assert not (tmp_path / "x.h5").exists()
+
+
+def test_a_coarse_grid_near_the_change_point_goes_round_as_newtons_batched_pass_does():
+    """The four-bar with a crank of 0.24 (0.01 short of its change point) at 0.1 rad a sample: the
+    three-sample extrapolation misses the pose by more than a quarter of the step at sample 2, far
+    from any dead point (the transmission angle's sine is 0.49); Newton's batched pass, stepping from
+    the rates, goes round, and so does the closed form."""
+    from horseleg_cli.spec.load import Override
+
+    path = MECHANISMS / "fourbar_crank_rocker.yaml"
+    model = compile_model(parse_spec(path.read_text(), str(path), [Override("bodies.crank.length", 0.24)]))
+    times = K.time_grid(math.pi, 0.05)
+    newton, ns, cons, cs, err = run_both(model, times)
+    assert (ns, cs) == ("ok", "ok") and len(cons) == len(newton) == len(times)
+    assert_agree(model, cons, newton)

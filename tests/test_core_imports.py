@@ -5,7 +5,8 @@
   an object's `id`): what a solver reuses lives in the caller's `Workspace`;
 - the core's modules import one another without a cycle, imports inside functions included (those
   under `if TYPE_CHECKING:`, which never run, aside); in particular kinematics and dynamics do not
-  import each other.
+  import each other, and the kinematic run imports the closed form and Newton, neither of which
+  imports it.
 """
 
 from __future__ import annotations
@@ -98,7 +99,11 @@ def test_the_core_imports_without_a_cycle():
     modules = _modules()
     graph = {name: _core_imports(tree) & set(modules) - {name} for name, tree in modules.items()}
     assert "dynamics" not in graph["kinematics"] and "kinematics" not in graph["dynamics"]
-    assert {"forces", "jacobian", "workspace"} <= graph["kinematics"] & graph["dynamics"]
+    assert {"forces", "jacobian", "workspace"} <= graph["newton"] & graph["dynamics"]
+    # the kinematic run chooses between the closed form and Newton, and the closed form's guard
+    # polishes with Newton: newton <- constructive <- kinematics, never back
+    assert {"constructive", "newton"} <= graph["kinematics"] and "newton" in graph["constructive"]
+    assert not {"kinematics", "constructive"} & graph["newton"] and "kinematics" not in graph["constructive"]
     state: dict[str, str] = {}
 
     def visit(name: str, path: list[str]) -> None:

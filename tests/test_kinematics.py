@@ -27,6 +27,7 @@ import yaml
 
 from horseleg_cli.core import constraints as C
 from horseleg_cli.core import kinematics as K
+from horseleg_cli.core import newton as NR
 from horseleg_cli.errors import BranchJumpError, LockupError
 from horseleg_cli.model.compile import compile_model
 from horseleg_cli.simulation.run import RunOptions, RunRequest, execute
@@ -548,7 +549,7 @@ def test_reference_pose_at_crank_180_continues_to_t0_on_its_branch(monkeypatch):
         seen.append(float(f[0]))
         return newton(model, ws, q, f, tol, max_iter)
 
-    monkeypatch.setattr(K, "newton", spy)
+    monkeypatch.setattr(NR, "newton", spy)  # where the continuation finds it
     model = compile_model(parse_spec(text, "<crank180>"))
     K.initial_position(model, None)
     monkeypatch.undo()

@@ -50,7 +50,7 @@ import numpy as np
 
 from horseleg_cli.core import constraints as C
 from horseleg_cli.core import jacobian as J
-from horseleg_cli.core import kinematics as K
+from horseleg_cli.core import newton as NR
 from horseleg_cli.core.data import Trajectory, set_drivers, update_positions, update_velocities
 from horseleg_cli.core.forces import evaluate_forces, mass_diagonal
 from horseleg_cli.core.jacobian import solve_transposed
@@ -73,7 +73,7 @@ __all__ = ["ConstructiveSolver", "Failure", "Geometry", "Solution", "evaluate", 
            "start_angles"]
 
 TWO_PI = 2.0 * math.pi
-NEAR_DEAD_POINT = 20.0  # samples: where the continuation test can fire (`_continuity`)
+NEAR_DEAD_POINT = 8.0  # samples: where the continuation test can fire (`_continuity`)
 MULTIPLIER_CHUNK = 1024  # samples per batched LU of the multipliers (`_multipliers`)
 CROSSING_SLACK = 1.05  # |D| / |D'| from both ends of a step adding up to at most this many steps: a crossing
 
@@ -513,7 +513,7 @@ def _part(x, sets: slice, samples: slice):
 
 
 def evaluate(decomposition: Decomposition, geom: Geometry, f, fd=None, fdd=None, *, times=None,
-             lockup: float = K.KinematicSettings.lockup_rcond, branch_ratio: float | None = None,
+             lockup: float = NR.KinematicSettings.lockup_rcond, branch_ratio: float | None = None,
              unwrap: bool = True, angles: np.ndarray | None = None, out: np.ndarray | None = None,
              rotor_out: np.ndarray | None = None) -> Solution:
     """Every step for every set and sample (module docstring), in chunks of sets and samples whose
@@ -658,7 +658,9 @@ def _continuity(block: np.ndarray, sets: slice, samples: slice, times: np.ndarra
     same samples, which keeps a run's stop the same whichever solver gives it. The test runs where a
     dyad is within NEAR_DEAD_POINT samples of a dead point (`nearest`, |D| / |D'|: the pose moves
     like the square root of the time to it, and the test fires within about two samples of it);
-    elsewhere the motion is smooth on the scale of the samples. The step blamed is the one nearest
+    elsewhere the motion is smooth on the scale of the samples, and where a coarse grid does miss
+    the extrapolation further out (a four-bar near its change point at 5 degrees a sample) Newton's
+    batched pass, which steps from the rates, goes on, and so does this solver. The step blamed is the one nearest
     to its dead point (the smallest conditioning)."""
     a, b = samples.start, samples.stop
     alpha, beta, spacing = weights
@@ -688,7 +690,7 @@ def _continuity(block: np.ndarray, sets: slice, samples: slice, times: np.ndarra
 
 
 # --------------------------------------------------------------------------- the residual guard
-def _guard(model: Model, ws: GuardBuffers, sol: Solution, i: int, f, fd, fdd, settings: K.KinematicSettings):
+def _guard(model: Model, ws: GuardBuffers, sol: Solution, i: int, f, fd, fdd, settings: NR.KinematicSettings):
     """Newton's residual guard on set i's samples before its stop, its rotors in ws.data.rotor:
     every constraint row within `settings.tolerance`, scaled as Newton scales its convergence test
     (positions in m, angles in rad, distance rows as |d| - f), from the family kernels. A sample that
@@ -712,7 +714,7 @@ def _guard(model: Model, ws: GuardBuffers, sol: Solution, i: int, f, fd, fdd, se
     def rows(x):
         return None if x is None else (x[i] if x.ndim == 3 else x)[bad]
 
-    fix = K.solve_batch(model, None, sol.q[i, bad], rows(f), rows(fd), rows(fdd), replace(settings, max_iterations=3),
+    fix = NR.solve_batch(model, None, sol.q[i, bad], rows(f), rows(fd), rows(fdd), replace(settings, max_iterations=3),
                         conditioning=False)
     sol.q[i, bad] = fix.q
     if fix.qd is not None:
@@ -748,14 +750,14 @@ def _multipliers(model: Model, ws: Workspace, data, sol: Solution, i: int, n: in
 
 
 def start_angles(decomposition: Decomposition, models: Sequence[Model], f0: np.ndarray,
-                 settings: K.KinematicSettings | None = None, geom: Geometry | None = None) -> np.ndarray | None:
+                 settings: NR.KinematicSettings | None = None, geom: Geometry | None = None) -> np.ndarray | None:
     """(S, n_b) every set's body angles continued from its reference pose (where they are 0) to
     the driver values f0 ((n_drivers,), or (S, n_drivers)), the drivers moved in the steps Newton's
-    assembly takes (`kinematics.continue_drivers`): a body that turns more than half a turn on the
+    assembly takes (`newton.continue_drivers`): a body that turns more than half a turn on the
     way keeps its whole turns, as it does there. None when the way is one step (the angles are then
     atan2's, within half a turn of 0). Raises ModelError when a set does not assemble at its
     reference pose, LockupError when the way there locks up. `geom`: the models' geometry, if made."""
-    settings = settings or K.KinematicSettings()
+    settings = settings or NR.KinematicSettings()
     f_ref = np.array([C.driver_values(m, m.q_ref[None])[0] for m in models])
     delta = np.asarray(f0, dtype=float) - f_ref  # (S, n_drivers)
     steps = 1
@@ -773,13 +775,13 @@ def start_angles(decomposition: Decomposition, models: Sequence[Model], f0: np.n
                              "does not close", details=[f"look at: {', '.join(fail.joints)}"])
         if n <= steps:
             raise LockupError("cannot move the drivers from the reference pose to their values at t = 0: the dyad "
-                              f"at {fail.point} does not close at {K.describe_drivers(models[i], path[i, n])}",
+                              f"at {fail.point} does not close at {NR.describe_drivers(models[i], path[i, n])}",
                               details=[f"joints involved: {', '.join(fail.joints)}"])
     return sol.q[:, -1, 2::3]
 
 
 def solve_sets(decomposition: Decomposition, models: Sequence[Model], f, fd=None, fdd=None, *, times=None,
-               settings: K.KinematicSettings | None = None, unwrap: bool = True,
+               settings: NR.KinematicSettings | None = None, unwrap: bool = True,
                workspace: Workspace | None = None, angles: np.ndarray | None = None, out: np.ndarray | None = None,
                gravity: np.ndarray | None = None, workspaces: Sequence[Workspace] | None = None) -> Solution:
     """`evaluate` for the parameter sets of `models` (one each, all of the decomposition's
@@ -793,7 +795,7 @@ def solve_sets(decomposition: Decomposition, models: Sequence[Model], f, fd=None
     `gravity` ((2,), or (S, 2): each set's) and fd, fdd also the multipliers of inverse dynamics at
     every valid sample (`sol.lam`, (S, N, m), NaN after a set's stop), by each model's workspace in
     `workspaces` (default `workspace` for every set: the models are then one)."""
-    settings = settings or K.KinematicSettings()
+    settings = settings or NR.KinematicSettings()
     models = list(models)
     S, N = len(models), np.shape(f)[-2]
     geom = geometry(decomposition, models)
@@ -828,7 +830,7 @@ def solve_sets(decomposition: Decomposition, models: Sequence[Model], f, fd=None
 
 
 def solve_runs(decomposition: Decomposition, models: Model | Sequence[Model], times: np.ndarray,
-               functions: Sequence[DriverFunctions | None], *, settings: K.KinematicSettings | None = None,
+               functions: Sequence[DriverFunctions | None], *, settings: NR.KinematicSettings | None = None,
                starts: Sequence[np.ndarray | None] | None = None, gravity: np.ndarray | None = None,
                workspaces: Workspace | Sequence[Workspace | None] | None = None,
                out: np.ndarray | None = None) -> list[Trajectory | NumericalError]:
@@ -844,7 +846,7 @@ def solve_runs(decomposition: Decomposition, models: Model | Sequence[Model], ti
     for all when the models are one), None for fresh ones. Returns per run its Trajectory, or the
     NumericalError it stops with, the samples before the stop in `exc.partial`. `gravity` may also
     be one per run, (S, 2)."""
-    settings = settings or K.KinematicSettings()
+    settings = settings or NR.KinematicSettings()
     times = np.asarray(times, dtype=float)
     S = len(functions)
     models = [models] * S if isinstance(models, Model) else list(models)
@@ -882,13 +884,13 @@ class ConstructiveSolver:
     the multipliers), state its caller owns."""
 
     def __init__(self, model: Model, decomposition: Decomposition | NotDecomposable | None = None,
-                 settings: K.KinematicSettings | None = None, workspace: Workspace | None = None):
-        settings = settings or K.KinematicSettings()
+                 settings: NR.KinematicSettings | None = None, workspace: Workspace | None = None):
+        settings = settings or NR.KinematicSettings()
         self.workspace = workspace_for(model, workspace)
         d = self.workspace.decomposition if decomposition is None else decomposition
         if not d.decomposable:
             raise ModelError(f"no closed-form solution: {d.message}", details=[f"at: {', '.join(d.joints)}"])
-        K.require_fully_driven(model)
+        NR.require_fully_driven(model)
         self.model, self.decomposition, self.settings = model, d, settings
 
     def solve(self, times: np.ndarray, functions: DriverFunctions | None = None, progress=None,
@@ -915,11 +917,11 @@ class ConstructiveSolver:
         return result
 
 
-def stop_error(model: Model, settings: K.KinematicSettings, failure: Failure, traj: Trajectory) -> NumericalError:
+def stop_error(model: Model, settings: NR.KinematicSettings, failure: Failure, traj: Trajectory) -> NumericalError:
     """The error `solve_kinematics` raises for a stop of the closed-form solver, with the samples
     before it in `exc.partial`."""
     s, k = settings, failure.sample
-    t, drivers = traj.time[k], K.describe_drivers(model, traj.f[k])
+    t, drivers = traj.time[k], NR.describe_drivers(model, traj.f[k])
     joints = [f"joints involved: {', '.join(failure.joints)}"]
     if failure.cause == "newton":
         exc = LockupError(f"lock-up at t = {t:.6g} s ({drivers}): Newton did not converge from the "

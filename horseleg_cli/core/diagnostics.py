@@ -8,7 +8,7 @@ import numpy as np
 
 from horseleg_cli.core import constraints as C
 from horseleg_cli.core.jacobian import involved_owners, scaled_jacobian
-from horseleg_cli.core.kinematics import KinematicSettings
+from horseleg_cli.core.newton import KinematicSettings
 from horseleg_cli.errors import LockupError
 
 RANK_TOL = 1e-9  # singular values below this fraction of the largest count as zero

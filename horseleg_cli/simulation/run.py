@@ -189,10 +189,10 @@ def execute(request: RunRequest, progress: Callable[[int, int], None] | None = N
     }
     if analysis == "dynamic":
         attrs.update(integrator=settings.integrator, alpha=settings.alpha, beta=settings.beta_value)
-    else:
-        attrs["kinematics"] = K.kinematic_method(model, ws, merged.kinematics)[0]
         if settings.integrator not in D.FIXED_STEP:
             attrs.update(rtol=settings.rtol, atol=settings.atol)
+    else:
+        attrs["kinematics"] = K.kinematic_method(model, ws, merged.kinematics)[0]
     attrs["store"] = opts.store
     attrs.update(driver_attrs)
     attrs["driver_names"] = [d.name for d in model.drivers]
