@@ -37,7 +37,7 @@ def _root(
 
 # every command, in the order `--help` lists them
 COMMANDS = (mechanism.schema, mechanism.validate, runs.simulate, results.info, results.summary, runs.sweep,
-            classify.classify, check.check, fit.fit, plot.plot, plot.animate, plot.export)
+            classify.classify, check.check, fit.fit, plot.plot, plot.animate, plot.view, plot.export)
 
 
 def make_app(commands=COMMANDS) -> typer.Typer:

@@ -1,7 +1,7 @@
-"""`horseleg plot`, `horseleg animate` and `horseleg export`: figures, a GIF and CSV tables drawn
-from a results file. Only typer and the standard library at the top: matplotlib, Pillow, numpy and
-h5py are loaded by the API's figure functions, so `horseleg --help` and the commands that draw
-nothing never load them."""
+"""`horseleg plot`, `horseleg animate`, `horseleg view` and `horseleg export`: figures, a GIF, an
+interactive HTML page and CSV tables drawn from a results file. Only typer and the standard library
+at the top: matplotlib, Pillow, numpy and h5py are loaded by the API's figure functions, so
+`horseleg --help` and the commands that draw nothing never load them."""
 
 from __future__ import annotations
 
@@ -9,9 +9,8 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.markup import escape
 
-from horseleg_cli.cli.console import emit_json, err, handle_errors, out
+from horseleg_cli.cli.console import emit_json, err, handle_errors, out, shown
 from horseleg_cli.cli.options import (
     GROUND_NAMES,
     ForceOpt,
@@ -60,13 +59,13 @@ def plot(
 
     def shown_file(entry: dict) -> None:
         if not as_json:
-            out.print(f"{escape(entry['path'])}  ({entry['kind']}, {_size(entry['bytes'])})")
+            out.print(f"{shown(entry['path'])}  ({entry['kind']}, {_size(entry['bytes'])})")
 
     report = draw(results, kind, output, runs=run, at=at, instants=instants, format=fmt,
                   ground_tolerance=ground_tolerance, ground_line=ground_line, stance_direction=stance_direction,
-                  force=force, on_file=shown_file, on_note=lambda note: err.print(escape(note)), names=GROUND_NAMES)
+                  force=force, on_file=shown_file, on_note=lambda note: err.print(shown(note)), names=GROUND_NAMES)
     for s in report["skipped"]:
-        err.print(f"skipped {s['kind']}: {escape(s['reason'])}")
+        err.print(f"skipped {s['kind']}: {shown(s['reason'])}")
     if as_json:
         emit_json(report)
 
@@ -89,11 +88,37 @@ def animate(
 
     report = write_gif(results, output, run=run, fps=fps, frames=frames, ground_tolerance=ground_tolerance,
                        ground_line=ground_line, stance_direction=stance_direction, force=force,
-                       on_note=lambda note: err.print(escape(note)), names=GROUND_NAMES)
+                       on_note=lambda note: err.print(shown(note)), names=GROUND_NAMES)
     if as_json:
         emit_json(report)
     else:
-        out.print(f"{escape(report['file'])}  ({report['run']}, {report['frames']} frames at {report['fps']:g} fps, "
+        out.print(f"{shown(report['file'])}  ({report['run']}, {report['frames']} frames at {report['fps']:g} fps, "
+                  f"{_size(report['bytes'])})")
+
+
+@handle_errors
+def view(
+    results: ResultsArg,
+    output: Annotated[Path | None, typer.Option("-o", "--output", help="HTML file (default: <stem>.html)")] = None,
+    run: RunOpt = None,
+    frames: Annotated[int, typer.Option("--frames", min=2, max=2000, help="instants per crank cycle")] = 360,
+    ground_tolerance: GroundTolOpt = None,
+    ground_line: GroundLineOpt = None,
+    stance_direction: StanceDirOpt = None,
+    force: ForceOpt = False,
+    as_json: JsonOpt = False,
+) -> None:
+    """One self-contained interactive HTML page: the linkage and its path, time and run sliders."""
+    from horseleg_cli.api.figures import view as write_page
+
+    report = write_page(results, output, runs=run, frames=frames, ground_tolerance=ground_tolerance,
+                        ground_line=ground_line, stance_direction=stance_direction, force=force, names=GROUND_NAMES)
+    if as_json:
+        emit_json(report)
+    else:
+        most = max(r["frames"] for r in report["runs"])
+        count = len(report["runs"])
+        out.print(f"{shown(report['file'])}  ({count} run{'s' if count > 1 else ''}, {most} instants a cycle, "
                   f"{_size(report['bytes'])})")
 
 
@@ -116,4 +141,4 @@ def export(
     if as_json:
         emit_json(report)
     else:
-        out.print(f"{escape(str(csv_dir))}  ({len(report['runs'])} runs, {report['files']} CSV files)")
+        out.print(f"{shown(str(csv_dir))}  ({len(report['runs'])} runs, {report['files']} CSV files)")
