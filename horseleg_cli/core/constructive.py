@@ -833,7 +833,7 @@ def solve_runs(decomposition: Decomposition, models: Model | Sequence[Model], ti
                functions: Sequence[DriverFunctions | None], *, settings: NR.KinematicSettings | None = None,
                starts: Sequence[np.ndarray | None] | None = None, gravity: np.ndarray | None = None,
                workspaces: Workspace | Sequence[Workspace | None] | None = None,
-               out: np.ndarray | None = None) -> list[Trajectory | NumericalError]:
+               out: np.ndarray | None = None, angles: np.ndarray | None = None) -> list[Trajectory | NumericalError]:
     """The trajectories `kinematics.solve_kinematics` gives for S runs of one structure over one
     time grid, in one vectorised call: the batch entry point of a sweep group (one model, S driver
     settings), and of an optimiser's candidates or its finite-difference probes (S models).
@@ -841,7 +841,8 @@ def solve_runs(decomposition: Decomposition, models: Model | Sequence[Model], ti
     `models`: one model for every run, or one per run (all of the decomposition's structure);
     `functions`: each run's driver functions (None: its model's); `starts`: each run's pose at
     times[0] (Newton's assembly and continuation to t = 0, whose angles the run continues), None
-    to continue from the reference pose here; `gravity`: the multipliers of inverse dynamics too
+    to continue from the reference pose here (or `angles` (S, n_b): each run's continued body angles
+    at t = 0, as `start_angles` gives them); `gravity`: the multipliers of inverse dynamics too
     (traj.lam; by each model's batched transposed solve); `workspaces`: each model's workspace (one
     for all when the models are one), None for fresh ones. Returns per run its Trajectory, or the
     NumericalError it stops with, the samples before the stop in `exc.partial`. `gravity` may also
@@ -858,7 +859,6 @@ def solve_runs(decomposition: Decomposition, models: Model | Sequence[Model], ti
     F, Fd, Fdd = (np.stack([v[k] for v in values]) for k in range(3))
     if S == 1:
         F, Fd, Fdd = F[0], Fd[0], Fdd[0]
-    angles = None
     if starts is not None and all(q is not None for q in starts):
         angles = np.stack([np.asarray(q, dtype=float)[2::3] for q in starts])
     sol = solve_sets(decomposition, models, F, Fd, Fdd, times=times, settings=settings, workspace=workspaces[0],

@@ -238,11 +238,12 @@ def solve_together(requests: Sequence[RunRequest]
     the runs whose kinematic or inverse analysis the closed-form solver takes, with one
     decomposition (the same steps and branches: models of one topology with other lengths, or one
     model with other driver settings), over one time grid of at most `SEGMENT` samples, each from its
-    own assembly and continuation to t = 0. Returns ({request index: its trajectory, or the error it
-    stops with}, {overrides: the workspace of their model}, which the group's runs go on with). A run
-    left out (another grid, solver or decomposition, a failure before its first sample, an error of
-    its request) is solved by `execute` alone, which then reports what went wrong."""
-    from horseleg_cli.core.constructive import solve_runs
+    model's assembly and its drivers' continuation to t = 0 (in closed form: `start_angles`).
+    Returns ({request index: its trajectory, or the error it stops with}, {overrides: the workspace
+    of their model}, which the group's runs go on with). A run left out (another grid, solver or
+    decomposition, a failure before its first sample, an error of its request) is solved by
+    `execute` alone, which then reports what went wrong."""
+    from horseleg_cli.core.constructive import solve_runs, start_angles
 
     workspaces: dict[tuple, Workspace] = {}
     chosen, grids, starts, assembled = [], [], [], {}
@@ -259,20 +260,22 @@ def solve_together(requests: Sequence[RunRequest]
                         or K.kinematic_method(model, ws, grid.merged.kinematics)[0] != "constructive"
                         or not d.decomposable or (grids and not _alike(d, grid, chosen[0][1].decomposition, grids[0]))):
                     continue
-                if key not in assembled:
+                if key not in assembled:  # the file's own check: it assembles, and not at a toggle
                     assembled[key] = assemble(model, request.file, workspace=ws)
-                q0 = K.initial_position(model, ws, grid.functions, float(grid.times[0]), assembled=assembled[key])
+                # the body angles at t = 0, continued from the reference pose in the steps Newton's
+                # continuation takes, in closed form (None: within one step, so within half a turn)
+                a0 = start_angles(d, [model], grid.functions.evaluate(float(grid.times[0]))[0][0])
             except HorselegError:  # this run's own failure, which it reports alone
                 continue
             chosen.append((request, ws))
             grids.append(grid)
-            starts.append(q0)
+            starts.append(np.zeros(d.n_bodies) if a0 is None else a0[0])
         if len(chosen) < 2:
             return {}, workspaces
         first = chosen[0][1]
         gravity = np.array([g.merged.gravity for g in grids]) if grids[0].analysis == "inverse" else None
         results = solve_runs(first.decomposition, [ws.model for _, ws in chosen], grids[0].times,
-                             [g.functions for g in grids], starts=starts, gravity=gravity,
+                             [g.functions for g in grids], angles=np.stack(starts), gravity=gravity,
                              workspaces=[ws for _, ws in chosen])
     return {req.index: r for (req, _), r in zip(chosen, results, strict=True)}, workspaces
 
