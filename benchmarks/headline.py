@@ -155,7 +155,7 @@ def row_solve(repeat: int) -> tuple[list[list], dict]:
         line("closed form, the steps alone: positions, velocities, accelerations (`constructive.evaluate`)",
              med["pva"], "<= 3x floor"),
         line("`solve_kinematics` (closed form + Newton's stops and residual guard)", med["auto"],
-             "<= 3x floor (attempted)"),
+             "<= 3x floor (the whole solve)"),
         line("the inverse pass: the same + the multipliers (batched transposed LU)", med["inverse"]),
         line("Newton, `solve_kinematics(method='batched')`", med["newton"]),
         line("Newton, the inverse pass", med["newton inverse"]),
