@@ -30,7 +30,7 @@ from horseleg_cli.spec.targets import load_targets
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "docs" / "examples" / "fitting"
-FOURBAR = ROOT / "mechanisms" / "fourbar_crank_rocker.yaml"
+FOURBAR = ROOT / "tests" / "data" / "fourbar_foot.yaml"  # the shipped four-bar, B read as a foot (gait: {})
 JANSEN = ROOT / "mechanisms" / "theo_jansen.yaml"
 runner = CliRunner()
 
@@ -246,7 +246,8 @@ def test_max_evaluations_caps_the_search(tmp_path):
     rep = fit_json(FOURBAR, "--targets", t, "-o", tmp_path / "f.yaml", "--max-evaluations", "15",
                    code=(0, ExitCode.TARGET_FAILED))
     population = 3 * 2
-    assert 15 <= rep["evaluations"] <= 15 + population  # checked after each generation
+    assert 15 - population < rep["evaluations"] <= 15  # a batch that would pass the budget is not started
+    assert rep["stages"][0]["evaluations"] == rep["evaluations"]  # one count, the start's evaluation in it
     assert "budget" in rep["stages"][0]["note"]
 
 

@@ -13,7 +13,7 @@ from horseleg_cli.cli.app import app
 from horseleg_cli.errors import ExitCode
 
 ROOT = Path(__file__).resolve().parents[1]
-FOURBAR = ROOT / "mechanisms" / "fourbar_crank_rocker.yaml"
+FOURBAR = ROOT / "tests" / "data" / "fourbar_foot.yaml"  # the shipped four-bar, B read as a foot (gait: {})
 runner = CliRunner()
 
 GOOD = """schema_version: 1
@@ -66,7 +66,7 @@ def test_a_start_outside_the_bounds_names_both_files(tmp_path):
     msg = fit(tmp_path, body, code=ExitCode.SPEC)
     mech_line = line_of(FOURBAR.read_text(), "crank:   {type: bar")
     assert f"t.yaml:{line_of(body, 'bodies.crank')}:" in msg and "outside the bounds [0.11, 0.12]" in msg
-    assert f"fourbar_crank_rocker.yaml:{mech_line}:" in msg and "0.1" in msg
+    assert f"{FOURBAR.name}:{mech_line}:" in msg and "0.1" in msg
 
 
 def test_a_field_the_file_does_not_write_cannot_be_fitted_in_place(tmp_path):
@@ -153,3 +153,47 @@ def test_a_bound_of_1e308_is_a_targets_file_error(tmp_path):
                               "-o", str(tmp_path / "f.yaml")])
     assert res.exit_code == 4 and f"{t}:3:" in " ".join(res.stderr.split()), res.stderr
     assert not (tmp_path / "f.yaml").exists()
+
+
+# ------------------------------------------------------------------------------------ budget
+@pytest.mark.parametrize("search, extra, words", [
+    # 1,500 candidates (popsize 1500 x 1 parameter) and the start: more than 10
+    ("{popsize: 1500, maxiter: 1}", ("--max-evaluations", "10"),
+     ["stage 'fit'", "first population of 1,500 candidates", "1,501 evaluations", "budget of 10",
+      "--max-evaluations raises it"]),
+    # without the option, the default budget of 100,000 evaluations: 100,000 x 1 and the start
+    ("{popsize: 100000, maxiter: 1}", (), ["100,001 evaluations", "budget of 100,000", "--max-evaluations"]),
+    # 1,000 candidates of 2 numbers, three batches held: 3 x 1,000 x (512 + 16) bytes = 1.51 MiB > 1 MiB
+    ("{popsize: 1000, maxiter: 1}", ("--max-memory", "1M"), ["about 1.51 MiB of memory", "1,000 candidates",
+                                                             "budget of 1 MiB", "--max-memory raises it"]),
+])
+def test_a_first_population_over_the_evaluation_budget_is_refused_before_anything_runs(tmp_path, search, extra, words):
+    import time
+
+    t0 = time.perf_counter()
+    msg = fit(tmp_path, GOOD.replace("{popsize: 2, maxiter: 1, polish: false}", search), FOURBAR,
+              ExitCode.USAGE, *extra)
+    assert time.perf_counter() - t0 < 5.0  # no candidate was evaluated (one takes 30 ms)
+    for w in words:
+        assert w in msg, (w, msg)
+
+
+def test_the_evaluation_budget_covers_every_stage_and_is_never_exceeded(tmp_path):
+    """A budget that lets the first stage's search start stops it and skips the second: the
+    evaluations, counted once (the stages' counts add up to the total), are at most the budget."""
+    import json
+
+    body = GOOD.replace("search: {popsize: 2, maxiter: 1, polish: false}", """search: {popsize: 3, maxiter: 20}
+stages:
+  - {name: first}
+  - {name: second, method: local}""")
+    t = tmp_path / "t.yaml"
+    t.write_text(body)
+    res = runner.invoke(app, ["fit", str(FOURBAR), "--targets", str(t), "-o", str(tmp_path / "f.yaml"),
+                              "--max-evaluations", "12", "--json"])
+    assert res.exit_code in (0, ExitCode.TARGET_FAILED), res.stdout + res.stderr
+    rep = json.loads(res.stdout)
+    first, second = rep["stages"]
+    assert rep["evaluations"] <= 12 and rep["evaluations"] >= 12 - 5  # a generation is 5 candidates
+    assert first["evaluations"] + second["evaluations"] == rep["evaluations"]
+    assert "budget" in first["note"] and "budget" in second["note"]

@@ -5,6 +5,8 @@ table (`classify`), the check report (`check`, `fit`), the fit report, and the `
 
 from __future__ import annotations
 
+import math
+
 from rich import box
 from rich.table import Table
 
@@ -20,6 +22,11 @@ METRIC_ROWS = [
     ("foot_speed_max", "foot speed max m/s", 4),
     ("foot_acceleration_max", "foot accel max m/s^2", 4),
     ("ground_tolerance", "ground tolerance m", 3),
+    ("stroke", "stroke m", 4),
+    ("time_ratio", "time ratio", 4),
+    ("path_length", "path length m", 4),
+    ("straightness", "straightness m", 3),
+    ("straight_length", "straight length m", 4),
     ("constraint_violation_max", "constraint violation m", 2),
 ]
 GAIT_KEYS = {"duty_factor", "step_height", "stride_length"}
@@ -46,6 +53,13 @@ def print_run_table(entries: list[dict], title: str, rule_text: str | None = Non
         values = [(e.get("metrics") or {}).get(key) for e in entries]
         if any(v is not None for v in values):
             rows.append((head, [fmt(v, digits) for v in values]))
+    loops = list(dict.fromkeys(lp for e in entries for lp, m in ((e.get("metrics") or {}).get("loops") or {}).items()
+                               if m.get("transmission_angle_min") is not None))
+    for lp in loops:
+        for key, head in (("transmission_angle_min", "min"), ("transmission_angle_max", "max")):
+            values = [((((e.get("metrics") or {}).get("loops") or {}).get(lp) or {}).get(key)) for e in entries]
+            rows.append((f"{lp} transmission angle {head} deg", [fmt(None if v is None else math.degrees(v), 4)
+                                                                 for v in values]))
     drivers = sorted({d for e in entries for d in ((e.get("metrics") or {}).get("drivers") or {})})
     for d in drivers:
         for key, head in (("effort_peak", "|effort| max"), ("power_mean_positive", "mean P+ W")):
@@ -77,10 +91,14 @@ def print_run_table(entries: list[dict], title: str, rule_text: str | None = Non
         for e, h in zip(entries, heads, strict=True):
             out.print(f"  {shown(h)} = {shown(e['name'])}")
     with_gait = any(GAIT_KEYS & set(e.get("metrics") or {}) for e in entries)
+    with_path = any("stroke" in (e.get("metrics") or {}) for e in entries)
     if rule_text and with_gait:
         out.print(f"stance: {shown(rule_text)}; metrics over the last crank period, see docs/metrics.md")
+    elif with_path and not any(e.get("note") for e in entries):
+        out.print("path metrics of the end effector over the last crank period, see docs/metrics.md; no gait "
+                  "metrics: the file has no gait: block, so its end effector is not a foot")
     elif not with_gait and not any(e.get("note") for e in entries):
-        out.print("no gait metrics: the file names no end_effector (the foot point whose path they describe)")
+        out.print("no gait or path metrics: the file names no end_effector (the point whose path they describe)")
     for e in entries:
         if e.get("note"):
             out.print(f"  {shown(e['name'])}: {shown(e['note'])}")
@@ -142,28 +160,38 @@ def print_loop_table(result: dict, title: str) -> None:
 def print_report(reports) -> None:
     """Per file its targets: target, wanted, got, margin, pass; then the verdict."""
     for r in reports:
+        if r.skipped:
+            out.print(f"{shown(r.file)}: not checked: {shown(r.skipped)}")
+            continue
         title = r.file + (f"  (targets: {', '.join(r.sources)})" if r.sources and r.sources != [r.file] else "")
         table = Table(title=shown(title), title_justify="left", box=box.SIMPLE_HEAD, pad_edge=False)
         for head, justify in (("target", "left"), ("wanted", "left"), ("got", "right"), ("margin", "right"),
                               ("pass", "left")):
             table.add_column(head, justify=justify, overflow="fold")
         for e in r.evaluations:
-            verdict = "[green]pass[/]" if e.passed else "[bold red]FAIL[/]"
+            verdict = "[green]pass[/]" if e.passed else "[yellow]skipped[/]" if e.skipped else "[bold red]FAIL[/]"
             table.add_row(shown(e.name), shown(e.wanted), shown(e.got_text), e.margin_text, verdict)
         out.print(table)
         for e in r.evaluations:
-            if not e.passed and e.note and not e.error:
+            if not e.passed and e.note and not e.error and not e.skipped:
                 out.print(f"  {shown(e.name)}: {shown(e.note)}  ({shown(e.location)})")
         if r.error is not None:
             first = r.error.details[0] if r.error.details else r.error.message
             more = f" (and {len(r.error.details) - 1} more, on stderr)" if len(r.error.details) > 1 else ""
             out.print(f"  [bold red]cannot check {shown(r.file)}:[/] {shown(first)}{more}")
     n = sum(len(r.evaluations) for r in reports)
-    failed = sum(not e.passed for r in reports for e in r.evaluations)
+    unevaluated = sum(bool(e.skipped) for r in reports for e in r.evaluations)
+    failed = sum(not e.passed and not e.skipped for r in reports for e in r.evaluations)
     bad = [r.file for r in reports if r.error is not None]
-    head = "[bold green]passed[/]" if not failed else "[bold red]FAILED[/]"
+    left_out = sum(bool(r.skipped) for r in reports)
+    if any(r.stopped for r in reports):
+        head = "[bold red]STOPPED[/]"
+    else:
+        head = "[bold green]passed[/]" if not failed else "[bold red]FAILED[/]"
     tail = f"; {len(bad)} file(s) could not be checked" if bad else ""
-    out.print(f"{head}: {n - failed} of {n} targets hold in {len(reports)} file(s){tail}")
+    tail += f"; {unevaluated} not evaluated (the check was stopped)" if unevaluated else ""
+    tail += f"; {left_out} file(s) without targets skipped" if left_out else ""
+    out.print(f"{head}: {n - failed - unevaluated} of {n} targets hold in {len(reports) - left_out} file(s){tail}")
 
 
 # ------------------------------------------------------------------------------ the fit report

@@ -59,8 +59,8 @@ def check_full_cycle(
 ) -> list[CycleResult]:
     """Run the cycle at every level combination (kinematically, `steps` samples a cycle), every one in
     `workspace` (None: one made here for them all), by the solver `kinematics` chooses (`RunOptions`).
-    Empty when the mechanism is not fully driven (only a dynamic run can move it). Ctrl-C raises
-    RunInterrupted."""
+    Empty when the mechanism is not fully driven (only a dynamic run can move it). A stop signal
+    stops the check (RunInterrupted): part of a cycle tells nothing."""
     if model.mobility_after_drivers != 0 or not model.drivers:
         return []
     ws = workspace_for(model, workspace)
@@ -70,9 +70,11 @@ def check_full_cycle(
         period = period_of(model, functions)
         t_end = period if period is not None else (model.analysis.t_end or 1.0)
         options = RunOptions(analysis="kinematic", t_end=t_end, dt=t_end / steps, kinematics=kinematics)
-        outcome = execute(RunRequest(text, file, 0, "cycle", options, tuple(overrides), levels), workspace=ws)
-        if outcome.status == "interrupted":
-            raise RunInterrupted(outcome.message)
+        try:
+            outcome = execute(RunRequest(text, file, 0, "cycle", options, tuple(overrides), levels), workspace=ws,
+                              keep_stopped=False)
+        except KeyboardInterrupt:
+            raise RunInterrupted(f"{file}: the cycle check was interrupted") from None
         results.append(
             CycleResult(levels, outcome.status, outcome.message, list(outcome.details), t_end, len(outcome.trajectory))
         )

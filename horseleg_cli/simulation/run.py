@@ -121,9 +121,13 @@ def resolve_drivers(model: Model, settings: tuple[tuple[str, str], ...], option:
 def execute(request: RunRequest, progress: Callable[[int, int], None] | None = None,
             loaded: LoadedSpec | None = None, model: Model | None = None,
             sink: Callable[[dict], None] | None = None, workspace: Workspace | None = None,
-            solved: Trajectory | NumericalError | None = None) -> RunOutcome:
+            solved: Trajectory | NumericalError | None = None, keep_stopped: bool = True) -> RunOutcome:
     """Run one request. Numerical failures come back as an outcome with a status (and the samples
-    computed before the failure, possibly none); spec and model errors raise. The request's text is
+    computed before the failure, possibly none); spec and model errors raise. A stop signal
+    (KeyboardInterrupt) ends the run with status "interrupted" and the samples so far, for a caller
+    that keeps them (`simulate`, `sweep`, `check`); with `keep_stopped` False it propagates as
+    KeyboardInterrupt instead, for a caller that has no use for part of a run and must stop itself
+    (a fit's candidate, a cycle of `classify` or of `validate`). The request's text is
     parsed and compiled here unless the caller has done it: `loaded` is that text already parsed with
     its overrides (`fit` validates a copy of the parsed data per candidate rather than reading the
     YAML again), `model` the compiled model, `workspace` the model's workspace (`core.workspace`; its
@@ -166,6 +170,8 @@ def execute(request: RunRequest, progress: Callable[[int, int], None] | None = N
                 t_stop = times[min(out.samples, len(times) - 1)]
                 raise RunInterrupted(f"interrupted at t = {t_stop:.6g} s", partial=Trajectory.empty(model)) from None
         except (NumericalError, RunInterrupted) as exc:
+            if isinstance(exc, RunInterrupted) and not keep_stopped:
+                raise KeyboardInterrupt from None
             piece = exc.partial if exc.partial is not None else Trajectory.empty(model)
             if analysis in ("inverse", "dynamic") and piece.lam is None:
                 piece.lam = D.inverse_dynamics(model, ws, piece, gravity)
@@ -494,11 +500,16 @@ def datasets(model: Model, traj: Trajectory, gravity) -> dict[str, tuple[np.ndar
         if traj.lam is not None:
             out[f"drivers/{d.name}/effort"] = (effort[:, d.column], "N m" if d.kind == "rotational" else "N")
             out[f"drivers/{d.name}/power"] = (power[:, d.column], "W")
-    if traj.lam is not None:
-        for name, parts in R.joint_reactions(model, traj.q, traj.lam, data).items():
+    coordinates = C.joint_coordinates(model, traj.q, data)
+    reactions = R.joint_reactions(model, traj.q, traj.lam, data) if traj.lam is not None else {}
+    for name in model.joint_names:  # a joint's datasets together, in the order a results file lists them
+        for key, values in coordinates.get(name, {}).items():
+            out[f"joints/{name}/{key}"] = (values, "rad" if key == "angle" else "m")
+        parts = reactions.get(name, {})
+        if "reaction" in parts:
             out[f"joints/{name}/reaction"] = (parts["reaction"], "N")
-            if "reaction_moment" in parts:
-                out[f"joints/{name}/reaction_moment"] = (parts["reaction_moment"], "N m")
+        if "reaction_moment" in parts:
+            out[f"joints/{name}/reaction_moment"] = (parts["reaction_moment"], "N m")
     T, V = energies(model, traj.q, traj.qd, gravity, data)
     out["energy/kinetic"] = (T, "J")
     out["energy/potential"] = (V, "J")
