@@ -57,6 +57,7 @@ def main() -> None:
     from horseleg_cli.core import constructive as CS
     from horseleg_cli.core import jacobian as J
     from horseleg_cli.core import kinematics as K
+    from horseleg_cli.core.workspace import Workspace
     from horseleg_cli.model.decompose import decompose
 
     text = (MECH / "theo_jansen.yaml").read_text()
@@ -69,7 +70,7 @@ def main() -> None:
     q0 = K.initial_position(model, None)
     solver = CS.ConstructiveSolver(model, d)
     traj = solver.solve(times)
-    newton = K.solve_kinematics(model, None, times, q_start=q0)
+    newton = K.solve_kinematics(model, None, times, q_start=q0, method="batched")
     err = max(jansen_floor.check(model, traj), jansen_floor.check(model, newton))
     assert err <= 1e-9, f"the floor, Newton and the constructive differ by {err:.3g} m"
     pos_err = np.max(np.abs(traj.q - newton.q) * J.column_scale(model)) / model.length_scale
@@ -97,7 +98,7 @@ def main() -> None:
         "solve": lambda: solver.solve(times),
         "solve reused": lambda: solver.solve(times, out=out),
         "lu": by_lu,
-        "newton": lambda: K.solve_kinematics(model, None, times, q_start=q0),
+        "newton": lambda: K.solve_kinematics(model, None, times, q_start=q0, method="batched"),
     }
     sys.stderr.write("timing the Jansen rows ...\n")
     med = interleaved(fns, repeat=repeat, min_time=0.05, clock="cpu")
@@ -138,7 +139,7 @@ def main() -> None:
         for S in sizes:
             geom = CS.geometry(d, models[:S])
             block = np.empty((3, S, 3 * model.n_bodies, n))
-            ws = CS.Workspace(models[0], n)
+            ws = Workspace(models[0])  # its guard buffers serve every set
             sys.stderr.write(f"timing S = {S}, N = {n} ...\n")
             m = interleaved({
                 "evaluate": lambda geom=geom, block=block, Fn=Fn, Fdn=Fdn, Fddn=Fddn:

@@ -22,7 +22,7 @@ from typer.testing import CliRunner
 from horseleg_cli.cli.app import app
 from horseleg_cli.io.results import ResultsFile, ResultsWriter, pack_run
 from horseleg_cli.simulation.run import RunOptions, RunRequest, execute
-from horseleg_cli.simulation.sweep import group_size, grouped, parse_axis, plan, run_all
+from horseleg_cli.simulation.sweep import group_size, grouped, parse_axis, plan, run_all, run_group
 
 ROOT = Path(__file__).resolve().parents[1]
 HORSE = ROOT / "mechanisms" / "horse_leg.yaml"
@@ -42,10 +42,12 @@ def test_groups_depend_on_the_sweep_only_and_split_on_the_model():
     groups = list(grouped(reqs, group_size(len(reqs))))
     assert [len(g.requests) for g in groups] == [3] * 8
     assert [r.index for g in groups for r in g.requests] == list(range(24))
-    text = FOURBAR.read_text()  # a --set axis: each value its own model, so its own group
+    text = FOURBAR.read_text()  # a --set axis: other lengths of one topology, one group
     reqs = plan(text, str(FOURBAR), [parse_axis("set", "bodies.crank.length=0.02,0.025"),
                                      parse_axis("driver", "crank=0,10")], RunOptions(t_end=0.05))
-    assert [[r.index for r in g.requests] for g in grouped(reqs, 4)] == [[0, 1], [2, 3]]
+    assert [[r.index for r in g.requests] for g in grouped(reqs, 4)] == [[0, 1, 2, 3]]
+    other = plan(text, str(FOURBAR), [parse_axis("driver", "crank=0,10")], RunOptions(t_end=0.1))
+    assert [[r.index for r in g.requests] for g in grouped([*reqs[:2], *other], 4)] == [[0, 1], [0, 1]]
 
 
 def test_a_group_gives_the_runs_executed_one_by_one():
@@ -131,3 +133,121 @@ def test_compression_option_reads_back_the_same_bits(tmp_path):
     res = runner.invoke(app, ["simulate", str(FOURBAR), "--compression", "zip", "-o", str(tmp_path / "x.h5")])
     assert res.exit_code == 2 and "unknown --compression 'zip'" in res.stderr
     assert not (tmp_path / "x.h5").exists()
+
+
+def test_a_group_is_one_closed_form_call_and_each_run_stops_as_alone(monkeypatch):
+    """The four-bar whose crank cannot turn fully, swept over its L3 levels (some turn, some stop):
+    the group's kinematic solves are one call of the closed-form solver over (runs x samples), and
+    every run has the status, the samples and (to 1e-12) the datasets it has executed alone."""
+    from stopping_mechanisms import LOCKING
+
+    from horseleg_cli.core import constructive
+    from horseleg_cli.simulation import run as run_module
+
+    calls = []
+    original = constructive.solve_runs
+
+    def counted(*a, **kw):
+        calls.append(len(a[3]))
+        return original(*a, **kw)
+
+    monkeypatch.setattr(constructive, "solve_runs", counted)
+    reqs = plan(LOCKING, "locking.yaml", [parse_axis("driver", "L3=min,avg,max")],
+                RunOptions(analysis="inverse", t_end=3.0, dt=2e-3))
+    group = next(grouped(reqs, 3))
+    solved, workspaces = run_module.solve_together(group.requests)
+    (ws,) = workspaces.values()  # one model: the runs differ in their driver settings only
+    assert sorted(solved) == [0, 1, 2] and calls == [3] and ws.decomposition.decomposable
+    together = run_all(reqs)
+    assert group_size(len(reqs)) == 1  # run_all solves them one by one: the same numbers
+    statuses = set()
+    for request, result in zip(reqs, together, strict=True):
+        alone = execute(request)
+        grouped_outcome = execute(request, workspace=ws, solved=solved[request.index])
+        for got in (result, grouped_outcome):
+            assert got.status == alone.status
+            statuses.add(got.status)
+        a, b = grouped_outcome.record, alone.record
+        assert a.attrs == b.attrs and a.datasets.keys() == b.datasets.keys()
+        calm = slice(0, max(0, b.attrs["samples"] - 30))  # efforts grow without bound at the dead point
+        for path, (arr, _) in b.datasets.items():
+            got = a.datasets[path][0]
+            scale = max(1.0, float(np.max(np.abs(arr[calm])))) if arr[calm].size else 1.0
+            assert np.max(np.abs(got[calm] - arr[calm]), initial=0.0) <= 1e-12 * scale, path
+    assert "ok" in statuses and statuses - {"ok"}
+
+
+def test_a_group_of_other_lengths_is_one_call_and_gives_the_runs_executed_one_by_one(monkeypatch):
+    """A --set sweep of the horse leg's crank length (one topology, three models) and its L3 levels:
+    one closed-form call for the group, and every run as executed alone, to 1e-12 of its size."""
+    from horseleg_cli.core import constructive
+
+    calls = []
+    original = constructive.solve_runs
+    monkeypatch.setattr(constructive, "solve_runs", lambda *a, **kw: calls.append(len(a[3])) or original(*a, **kw))
+    text = HORSE.read_text()
+    axes = [parse_axis("set", "bodies.crank.length=0.0247,0.0249,0.0251"), parse_axis("driver", "L3=min,max")]
+    reqs = plan(text, str(HORSE), axes, RunOptions(analysis="inverse", t_end=0.3))
+    group = next(grouped(reqs, 6))
+    assert len(group.requests) == 6
+    results = list(run_group(group))
+    assert calls == [6]
+    for request, result in zip(reqs, results, strict=True):
+        alone = execute(request)
+        assert result.status == alone.status == "ok"
+        assert result.record.attrs == alone.record.attrs
+        for path, (arr, _) in alone.record.datasets.items():
+            got = result.record.datasets[path][0]
+            scale = max(1.0, float(np.max(np.abs(arr)))) if arr.size else 1.0
+            assert np.max(np.abs(got - arr), initial=0.0) <= 1e-12 * scale, path
+
+
+def test_every_reader_works_on_a_sweep_stored_by_default(tmp_path):
+    """A sweep member keeps the motion by default (no body rates, no joint reactions: half the bytes)
+    and says so (`store`); summary, every plot kind, animate, export and a check's path target read
+    such a file; `--store all` keeps every dataset, the same numbers."""
+    import json
+
+    import yaml
+
+    from horseleg_cli.cli.app import app
+    from horseleg_cli.simulation.run import stored
+
+    files = {}
+    for store in ("motion", "all"):
+        out = tmp_path / f"{store}.h5"
+        extra = [] if store == "motion" else ["--store", "all"]
+        res = runner.invoke(app, ["sweep", str(HORSE), "--l3", "0.0951582761734:0.165460990836:2", "--analysis",
+                                  "inverse", "-o", str(out), *extra])
+        assert res.exit_code == 0, res.stderr
+        files[store] = out
+    with ResultsFile(files["motion"]) as lean, ResultsFile(files["all"]) as full:
+        for run in full.run_names:
+            assert (lean.run_attrs(run)["store"], full.run_attrs(run)["store"]) == ("motion", "all")
+            everything = [p for p, *_ in full.list_datasets(run)]
+            kept = [p for p, *_ in lean.list_datasets(run)]
+            assert kept == list(stored(dict.fromkeys(everything), "motion"))
+            assert not any(p.endswith(("/qd", "/qdd", "/reaction")) for p in kept)
+            assert any(p.startswith("bodies/") for p in kept) and any(p.endswith("/effort") for p in kept)
+            for p in kept:
+                np.testing.assert_array_equal(lean.dataset(run, p), full.dataset(run, p), err_msg=p)
+    assert files["motion"].stat().st_size < 0.7 * files["all"].stat().st_size
+    lean = str(files["motion"])
+    summary = runner.invoke(app, ["summary", lean, "--json"])
+    assert summary.exit_code == 0, summary.stderr
+    assert len(json.loads(summary.stdout)["runs"]) == 2
+    res = runner.invoke(app, ["plot", lean, "--kind", "all", "-o", str(tmp_path / "figures")])
+    assert res.exit_code == 0, res.stderr
+    assert {p.stem.split("_")[-1] for p in (tmp_path / "figures").iterdir()} >= {"mechanism", "trajectory",
+                                                                                  "kinematics", "torque", "metrics"}
+    res = runner.invoke(app, ["animate", lean, "-o", str(tmp_path / "cycle.gif"), "--frames", "4"])
+    assert res.exit_code == 0, res.stderr
+    res = runner.invoke(app, ["export", lean, "--csv", str(tmp_path / "csv")])
+    assert res.exit_code == 0, res.stderr
+    assert list((tmp_path / "csv").rglob("*.csv"))
+    targets = tmp_path / "targets.yaml"
+    targets.write_text(yaml.safe_dump({"schema_version": 1, "targets": [
+        {"path": {"point": "G", "reference": str(files["motion"]), "run": 1}, "tolerance": 1e-6,
+         "drivers": {"L3": 0.165460990836}, "analysis": "inverse"}]}))
+    res = runner.invoke(app, ["check", str(HORSE), "--targets", str(targets)])
+    assert res.exit_code == 0, res.stdout + res.stderr

@@ -29,6 +29,7 @@ from horseleg_cli.core import constraints as C
 from horseleg_cli.core import constructive as CS
 from horseleg_cli.core import jacobian as jac
 from horseleg_cli.core import kinematics as K
+from horseleg_cli.core.workspace import Workspace
 from horseleg_cli.errors import BranchJumpError, LockupError, ModelError, NumericalError
 from horseleg_cli.model.compile import compile_model
 from horseleg_cli.model.decompose import DyadStep, decompose
@@ -94,7 +95,7 @@ def run_both(model, times, functions=None):
             return fn(), "ok", None
         except NumericalError as exc:
             return exc.partial, exc.status, exc
-    newton, ns, _ = one(lambda: K.solve_kinematics(model, None, times, functions))
+    newton, ns, _ = one(lambda: K.solve_kinematics(model, None, times, functions, method="batched"))
     cons, cs, err = one(lambda: CS.ConstructiveSolver(model).solve(times, functions))
     return newton, ns, cons, cs, err
 
@@ -126,7 +127,7 @@ def test_shipped_mechanisms_agree_with_newton(stem, level):
         name, lv = level
         functions = functions.with_constant(model.driver(name).column, model.driver(name).levels[lv])
     times = K.time_grid(PERIOD, DT)
-    newton = K.solve_kinematics(model, None, times, functions)
+    newton = K.solve_kinematics(model, None, times, functions, method="batched")
     cons = CS.ConstructiveSolver(model, d).solve(times, functions)
     assert_agree(model, cons, newton)
     # Newton's guard, from the constraint kernels with the angles' own cos and sin
@@ -614,7 +615,7 @@ def test_parameter_sets_in_one_call_equal_one_call_each_and_newton():
         assert together.stop[i] == alone.stop[0]
         assert repr(together.failures[i]) == repr(alone.failures[0])  # NaN conditioning: compare as text
         try:
-            newton = K.solve_kinematics(model, None, times)
+            newton = K.solve_kinematics(model, None, times, method="batched")
         except LockupError as exc:
             newton = exc.partial
         assert len(newton) == together.stop[i]
@@ -635,7 +636,7 @@ def test_the_guard_polishes_a_pose_that_misses_newtons_tolerance():
     d = decompose(model)
     sol = CS.solve_sets(d, [model], F, Fd, Fdd)
     exact = np.array(sol.q[0])
-    ws = CS.Workspace(model, len(times))
+    ws = Workspace(model).guard(len(times))
     rotors = np.empty((1, len(times), model.n_bodies + 1), complex)
     rotors[..., -1] = 1.0
     sol = CS.evaluate(d, CS.geometry(d, model), F, Fd, Fdd, rotor_out=rotors)
@@ -644,3 +645,130 @@ def test_the_guard_polishes_a_pose_that_misses_newtons_tolerance():
     polished, failed = CS._guard(model, ws, sol, 0, F, Fd, Fdd, K.KinematicSettings())
     assert (polished, failed) == (2, None)
     assert np.abs(sol.q[0] - exact).max() <= 1e-13
+
+
+# ------------------------------------------------------- the run: constructive against Newton
+def _inverse_runs(text: str, file: str, level=None, t_end: float = PERIOD, dt: float = DT):
+    """execute() of an inverse run by either solver: {method: outcome}."""
+    from horseleg_cli.simulation.run import RunOptions, RunRequest, execute
+
+    drivers = () if level is None else (level,)
+    return {k: execute(RunRequest(text, file, 0, "run", RunOptions(analysis="inverse", t_end=t_end, dt=dt,
+                                                                       kinematics=k), (), drivers))
+            for k in ("newton", "constructive")}
+
+
+def _assert_same_datasets(model, a: dict, b: dict, samples=slice(None)):
+    """Every dataset of two records (at `samples`) to TOL of its own size (positions and angles to
+    TOL of the mechanism's size; rates, efforts, reactions, energies to TOL of their largest value)."""
+    assert a.keys() == b.keys()
+    for key, (x, unit) in a.items():
+        x, y = np.asarray(x, dtype=float), np.asarray(b[key][0], dtype=float)
+        assert x.shape == y.shape and unit == b[key][1], key
+        x, y = x[samples], y[samples]
+        if key.endswith("violation"):  # round-off residuals of either solver
+            assert max(np.max(x, initial=0.0), np.max(y, initial=0.0)) <= 1e-12, key
+            continue
+        size = model.length_scale if key.endswith(("/q", "/position", "/value", "/target")) else 1.0
+        size = max(size, np.max(np.abs(y), initial=0.0))
+        assert np.max(np.abs(x - y), initial=0.0) <= TOL * size, (key, float(np.max(np.abs(x - y))), size)
+
+
+@pytest.mark.parametrize("stem, level", shipped_cases(), ids=lambda c: c if isinstance(c, str) else str(c))
+def test_every_shipped_run_is_the_same_by_either_solver(stem, level):
+    """simulate's inverse run of every shipped file at every driver level: the same positions,
+    rates, driver efforts and joint reactions to TOL of their size, whichever solver runs it (`auto`
+    takes the closed-form one for each of them)."""
+    path = MECHANISMS / f"{stem}.yaml"
+    level = None if level is None else (level[0], level[1])
+    runs = _inverse_runs(path.read_text(), str(path), level)
+    newton, cons = runs["newton"], runs["constructive"]
+    assert newton.status == cons.status == "ok"
+    assert (newton.record.attrs["kinematics"], cons.record.attrs["kinematics"]) == ("newton", "constructive")
+    assert newton.trajectory.stats["method"] == "batched" and cons.trajectory.stats["method"] == "constructive"
+    assert any(k.endswith("/effort") for k in cons.record.datasets)
+    assert any(k.endswith("/reaction") for k in cons.record.datasets)
+    _assert_same_datasets(newton.model, cons.record.datasets, newton.record.datasets)
+
+
+def test_a_run_that_locks_up_stops_alike_by_either_solver():
+    """The four-bar whose crank cannot turn fully, at each L3 level: the same status, at the same
+    sample, with the same samples before it: the coordinates to what the conditioning allows
+    (`assert_agree`), every dataset to TOL where the scaled Jacobian's condition number is under 100
+    (next to the dead point efforts grow with it, and so do their round-off differences)."""
+    from stopping_mechanisms import LOCKING
+
+    model = model_of(LOCKING)
+    statuses = set()
+    for level in model.driver("L3").levels:
+        runs = _inverse_runs(LOCKING, "locking.yaml", ("L3", level), t_end=3.0, dt=2e-3)
+        newton, cons = runs["newton"], runs["constructive"]
+        assert (cons.status, cons.record.attrs["samples"]) == (newton.status, newton.record.attrs["samples"])
+        assert cons.exit_code == newton.exit_code
+        statuses.add(cons.status)
+        a, b = cons.trajectory, newton.trajectory
+        assert_agree(model, a, b, exact_rates=False)
+        calm = condition(model, b.q, b.f) <= 100.0
+        _assert_same_datasets(model, cons.record.datasets, newton.record.datasets, calm)
+    assert statuses - {"ok"}  # some level does stop
+
+
+# ------------------------------------------------------ which solver a run gets, and why
+def test_a_triad_falls_back_to_newton_and_validate_names_where_the_construction_stopped(tmp_path):
+    """validate --json says which solver a mechanism gets and why; the triad's runs are Newton's (the
+    results file says so), the others' the closed form's; forcing the closed form on the triad is a
+    model error naming the joints."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from horseleg_cli.cli.app import app
+    from horseleg_cli.errors import ExitCode
+
+    runner = CliRunner()
+    src = tmp_path / "triad.yaml"
+    src.write_text(TRIAD)
+    res = runner.invoke(app, ["validate", str(src), "--json", "--pose-only"])  # it locks up at 3 degrees of crank
+    assert res.exit_code == 0, res.stderr
+    report = json.loads(res.stdout)
+    k = report["kinematics"]
+    assert k["method"] == "newton" and k["reason"] == "triad"
+    assert {"A", "Q1", "Q2"} <= set(k["joints"]) and "triad" in k["message"]
+    import horseleg_cli as hl
+
+    assert hl.load(src).kinematics == k  # the API's word is validate's
+    text = runner.invoke(app, ["validate", str(src), "--pose-only"])
+    line = next(x for x in text.stdout.splitlines() if "kinematics:" in x)
+    assert "Newton-Raphson" in line and "triad" in line
+    jansen = runner.invoke(app, ["validate", str(MECHANISMS / "theo_jansen.yaml"), "--json", "--pose-only"])
+    k = json.loads(jansen.stdout)["kinematics"]
+    assert k["method"] == "constructive" and k["message"] == ("crank at O, RRR dyad at U, RRR dyad at L, "
+                                                              "RRR dyad at K")
+    for source, forced, method in ((src, "auto", "newton"), (MECHANISMS / "theo_jansen.yaml", "auto", "constructive"),
+                                   (MECHANISMS / "theo_jansen.yaml", "newton", "newton")):
+        out = tmp_path / f"{method}.h5"
+        res = runner.invoke(app, ["simulate", str(source), "--t-end", "0.1", "--kinematics", forced, "-o", str(out),
+                                  "--force"])
+        assert res.exit_code == 0, res.stderr
+        info = json.loads(runner.invoke(app, ["info", str(out), "--json"]).stdout)
+        assert info["runs"][0]["attrs"]["kinematics"] == method
+        shown = runner.invoke(app, ["info", str(out)]).stdout
+        assert {"newton": "kinematics: Newton-Raphson", "constructive": "kinematics: closed form"}[method] in shown
+    res = runner.invoke(app, ["simulate", str(src), "--kinematics", "constructive", "-o", str(tmp_path / "x.h5")])
+    assert res.exit_code == ExitCode.MODEL and "no closed-form solution" in res.stderr and "Q1" in res.stderr
+    assert not (tmp_path / "x.h5").exists()
+
+
+def test_a_coarse_grid_near_the_change_point_goes_round_as_newtons_batched_pass_does():
+    """The four-bar with a crank of 0.24 (0.01 short of its change point) at 0.1 rad a sample: the
+    three-sample extrapolation misses the pose by more than a quarter of the step at sample 2, far
+    from any dead point (the transmission angle's sine is 0.49); Newton's batched pass, stepping from
+    the rates, goes round, and so does the closed form."""
+    from horseleg_cli.spec.load import Override
+
+    path = MECHANISMS / "fourbar_crank_rocker.yaml"
+    model = compile_model(parse_spec(path.read_text(), str(path), [Override("bodies.crank.length", 0.24)]))
+    times = K.time_grid(math.pi, 0.05)
+    newton, ns, cons, cs, err = run_both(model, times)
+    assert (ns, cs) == ("ok", "ok") and len(cons) == len(newton) == len(times)
+    assert_agree(model, cons, newton)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
@@ -24,14 +24,15 @@ from horseleg_cli.core.data import Trajectory
 from horseleg_cli.core.diagnostics import singular_pose
 from horseleg_cli.core.forces import energies
 from horseleg_cli.core.workspace import Workspace, workspace_for
-from horseleg_cli.errors import ModelError, NumericalError, RunInterrupted, SpecError
+from horseleg_cli.errors import HorselegError, ModelError, NumericalError, RunInterrupted, SpecError
 from horseleg_cli.io.results import RunRecord, run_name
 from horseleg_cli.model.compile import Model, compile_model
 from horseleg_cli.spec.load import LoadedSpec, Override, parse_spec, suggest
 from horseleg_cli.spec.settings import RunOptions
 
 __all__ = ["RunOptions", "RunOutcome", "RunRequest", "assemble", "datasets", "execute", "period_of",
-           "resolve_drivers"]
+           "resolve_drivers", "solve_together", "stored"]
+
 
 @dataclass(frozen=True)
 class RunRequest:
@@ -120,7 +121,7 @@ def resolve_drivers(model: Model, settings: tuple[tuple[str, str], ...], option:
 def execute(request: RunRequest, progress: Callable[[int, int], None] | None = None,
             loaded: LoadedSpec | None = None, model: Model | None = None,
             sink: Callable[[dict], None] | None = None, workspace: Workspace | None = None,
-            keep_stopped: bool = True) -> RunOutcome:
+            solved: Trajectory | NumericalError | None = None, keep_stopped: bool = True) -> RunOutcome:
     """Run one request. Numerical failures come back as an outcome with a status (and the samples
     computed before the failure, possibly none); spec and model errors raise. A stop signal
     (KeyboardInterrupt) ends the run with status "interrupted" and the samples so far, for a caller
@@ -140,33 +141,31 @@ def execute(request: RunRequest, progress: Callable[[int, int], None] | None = N
     record then hold the tail of the run that its metrics read (one crank period and a few samples),
     with the largest constraint violation of the whole run folded into the tail's first sample, so the
     metrics, `constraint_violation_max` included, are the whole run's. A run's numbers do not depend
-    on whether it is streamed: the segments are the same."""
+    on whether it is streamed: the segments are the same. `solved`: the run's whole trajectory (or
+    the error it stopped with) solved already, with the runs of its sweep group (`solve_together`)."""
     if model is None and workspace is not None:
         model = workspace.model
     if model is None:
         model = compile_model(loaded or parse_spec(request.text, request.file, request.overrides))
     ws = workspace_for(model, workspace)
-    functions, driver_attrs = resolve_drivers(model, request.drivers)
-    opts = request.options.validate()
-    merged = model.analysis.merged(opts)  # the file's settings with the request's on top (spec.settings)
-    analysis = merged.analysis
-    period = period_of(model, functions)
-    t_end = _first(merged.t_end, period, 1.0)
-    dt = merged.dt
-    from horseleg_cli.simulation.budget import check_run  # refuse a run over budget before its grid exists
-
-    check_run(model, t_end, dt)
-    times = K.time_grid(t_end, dt)
+    grid = _grid(model, request)
+    functions, driver_attrs, opts, analysis = grid.functions, grid.driver_attrs, grid.options, grid.analysis
+    period, t_end, dt, times, merged = grid.period, grid.t_end, grid.dt, grid.times, grid.merged
     settings = D.DynamicSettings(integrator=merged.integrator, alpha=merged.alpha, beta=merged.beta,
                                  rtol=merged.rtol, atol=merged.atol, linear_solver=merged.linear_solver)
     gravity = merged.gravity
+    method = {"newton": "batched"}.get(merged.kinematics, merged.kinematics)
     status, message, details, code = "ok", "", [], 0
     out = _Output(sink, _tail_rows(period, dt))
+    if solved is not None:
+        pieces = _solved(solved, progress)
+    else:
+        pieces = _segments(model, ws, request.file, analysis, times, functions, settings, progress, method)
     with _quiet_numerics():
         try:
             try:
-                for piece in _segments(model, ws, request.file, analysis, times, functions, settings, progress):
-                    out.add(piece, datasets(model, piece, gravity))
+                for piece in pieces:
+                    out.add(piece, stored(datasets(model, piece, gravity), opts.store))
             except KeyboardInterrupt:  # between two segments: the run stops after the samples handed on
                 t_stop = times[min(out.samples, len(times) - 1)]
                 raise RunInterrupted(f"interrupted at t = {t_stop:.6g} s", partial=Trajectory.empty(model)) from None
@@ -177,7 +176,7 @@ def execute(request: RunRequest, progress: Callable[[int, int], None] | None = N
             if analysis in ("inverse", "dynamic") and piece.lam is None:
                 piece.lam = D.inverse_dynamics(model, ws, piece, gravity)
             if len(piece) or not out.samples:
-                out.add(piece, datasets(model, piece, gravity))
+                out.add(piece, stored(datasets(model, piece, gravity), opts.store))
             status, message, details = exc.status, exc.message, list(exc.details)
             code = int(exc.exit_code)
     attrs: dict[str, Any] = {
@@ -198,6 +197,9 @@ def execute(request: RunRequest, progress: Callable[[int, int], None] | None = N
         attrs.update(integrator=settings.integrator, alpha=settings.alpha, beta=settings.beta_value)
         if settings.integrator not in D.FIXED_STEP:
             attrs.update(rtol=settings.rtol, atol=settings.atol)
+    else:
+        attrs["kinematics"] = K.kinematic_method(model, ws, merged.kinematics)[0]
+    attrs["store"] = opts.store
     attrs.update(driver_attrs)
     attrs["driver_names"] = [d.name for d in model.drivers]
     attrs["parameters"] = {**driver_attrs, **{o.path: o.value for o in request.overrides}}
@@ -206,6 +208,108 @@ def execute(request: RunRequest, progress: Callable[[int, int], None] | None = N
         attrs["overrides"] = {o.path: o.value for o in request.overrides}
     record = RunRecord(run_name(request.index, request.label), attrs, out.datasets())
     return RunOutcome(record, out.trajectory(), model, status, message, details, code, ws)
+
+
+@dataclass(frozen=True)
+class _Grid:
+    """What a request asks of its model: driver functions, options, settings, analysis, time grid."""
+
+    functions: Any
+    driver_attrs: dict
+    options: RunOptions
+    merged: Any  # spec.settings.Settings: the file's settings with the request's on top
+    analysis: str
+    period: float | None
+    t_end: float
+    dt: float
+    times: np.ndarray
+
+
+def _grid(model: Model, request: RunRequest) -> _Grid:
+    functions, driver_attrs = resolve_drivers(model, request.drivers)
+    opts = request.options.validate()
+    merged = model.analysis.merged(opts)  # the file's settings with the request's on top (spec.settings)
+    period = period_of(model, functions)
+    t_end = _first(merged.t_end, period, 1.0)
+    dt = merged.dt
+    from horseleg_cli.simulation.budget import check_run  # refuse a run over budget before its grid exists
+
+    check_run(model, t_end, dt)
+    return _Grid(functions, driver_attrs, opts, merged, merged.analysis, period, t_end, dt, K.time_grid(t_end, dt))
+
+
+def solve_together(requests: Sequence[RunRequest]
+                   ) -> tuple[dict[int, Trajectory | NumericalError], dict[tuple, Workspace]]:
+    """The kinematic solves of a sweep group's runs in one vectorised call (`constructive.solve_runs`):
+    the runs whose kinematic or inverse analysis the closed-form solver takes, with one
+    decomposition (the same steps and branches: models of one topology with other lengths, or one
+    model with other driver settings), over one time grid of at most `SEGMENT` samples, each from its
+    model's assembly and its drivers' continuation to t = 0 (in closed form: `start_angles`).
+    Returns ({request index: its trajectory, or the error it stops with}, {overrides: the workspace
+    of their model}, which the group's runs go on with). A run left out (another grid, solver or
+    decomposition, a failure before its first sample, an error of its request) is solved by
+    `execute` alone, which then reports what went wrong."""
+    from horseleg_cli.core.constructive import solve_runs, start_angles
+
+    workspaces: dict[tuple, Workspace] = {}
+    chosen, grids, starts, assembled = [], [], [], {}
+    with _quiet_numerics():
+        for request in requests:
+            key = request.overrides
+            try:
+                if key not in workspaces:
+                    workspaces[key] = Workspace(compile_model(parse_spec(request.text, request.file, key)))
+                ws = workspaces[key]
+                model, d = ws.model, ws.decomposition
+                grid = _grid(model, request)
+                if (grid.analysis == "dynamic" or len(grid.times) > SEGMENT
+                        or K.kinematic_method(model, ws, grid.merged.kinematics)[0] != "constructive"
+                        or not d.decomposable or (grids and not _alike(d, grid, chosen[0][1].decomposition, grids[0]))):
+                    continue
+                if key not in assembled:  # the file's own check: it assembles, and not at a toggle
+                    assembled[key] = assemble(model, request.file, workspace=ws)
+                # the body angles at t = 0, continued from the reference pose in the steps Newton's
+                # continuation takes, in closed form (None: within one step, so within half a turn)
+                a0 = start_angles(d, [model], grid.functions.evaluate(float(grid.times[0]))[0][0])
+            except HorselegError:  # this run's own failure, which it reports alone
+                continue
+            chosen.append((request, ws))
+            grids.append(grid)
+            starts.append(np.zeros(d.n_bodies) if a0 is None else a0[0])
+        if len(chosen) < 2:
+            return {}, workspaces
+        first = chosen[0][1]
+        gravity = np.array([g.merged.gravity for g in grids]) if grids[0].analysis == "inverse" else None
+        results = solve_runs(first.decomposition, [ws.model for _, ws in chosen], grids[0].times,
+                             [g.functions for g in grids], angles=np.stack(starts), gravity=gravity,
+                             workspaces=[ws for _, ws in chosen])
+    return {req.index: r for (req, _), r in zip(chosen, results, strict=True)}, workspaces
+
+
+def _alike(d, grid: _Grid, d0, grid0: _Grid) -> bool:
+    """Two runs one call solves: one structure and the same steps and branches, one analysis and
+    one time grid."""
+    return (d.key == d0.key and d.steps == d0.steps and grid.analysis == grid0.analysis
+            and np.array_equal(grid.times, grid0.times))
+
+
+def _solved(result: Trajectory | NumericalError, progress):
+    """A run solved beforehand as the one piece `_segments` would give (the progress callback told
+    once it is handed on: a stop signal it raises ends the run there)."""
+    if isinstance(result, NumericalError):
+        raise result
+    yield result
+    if progress is not None:
+        progress(len(result), len(result))
+
+
+def stored(data: dict, store: str) -> dict:
+    """The datasets a run keeps under `store` (`STORES`)."""
+    if store == "all":
+        return data
+    return {k: v for k, v in data.items()
+            if not (k.startswith("bodies/") and k.endswith(("/qd", "/qdd")))
+            and not (k.startswith("joints/") and k.endswith(("/reaction", "/reaction_moment")))}
 
 
 def assemble(model: Model, file: str, validating: bool = False, workspace: Workspace | None = None
@@ -237,7 +341,8 @@ def assemble(model: Model, file: str, validating: bool = False, workspace: Works
 SEGMENT = 8192  # samples solved (and turned into datasets) at a time; a run of at most this many is one piece
 
 
-def _segments(model: Model, ws: Workspace, file: str, analysis: str, times, functions, settings, progress):
+def _segments(model: Model, ws: Workspace, file: str, analysis: str, times, functions, settings, progress,
+              method: str = "auto"):
     """The run's samples in consecutive pieces (Trajectory objects, no sample twice): the grid cut
     into segments of `SEGMENT` samples sharing their end samples, each solved from where the one
     before ended (the last pose, or the last state of a fixed-step integration, which then continues
@@ -251,7 +356,7 @@ def _segments(model: Model, ws: Workspace, file: str, analysis: str, times, func
         seg = times[a : b + 1]
         step = None if progress is None else (lambda done, total, a=a: progress(a + done, N))
         try:
-            traj = _run(model, ws, file, analysis, seg, functions, settings, step, state)
+            traj = _run(model, ws, file, analysis, seg, functions, settings, step, state, method)
         except (NumericalError, RunInterrupted) as exc:
             if k and exc.partial is not None:
                 exc.partial = exc.partial.part(1)
@@ -321,15 +426,17 @@ class _Output:
 
 
 def _run(model: Model, ws: Workspace, file: str, analysis: str, times, functions, settings, progress,
-         state: tuple[np.ndarray, np.ndarray] | None = None) -> Trajectory:
+         state: tuple[np.ndarray, np.ndarray] | None = None, method: str = "auto") -> Trajectory:
     """Assemble, move the drivers to t = 0, and integrate or solve the time loop; from `state`
-    (q, qd at times[0]) instead, when given: a later segment of the run."""
+    (q, qd at times[0]) instead, when given: a later segment of the run. `method`: the kinematic
+    solver (`kinematics.solve_kinematics`)."""
     if state is not None:
         q0, qd0 = state
         if analysis == "dynamic":
             return D.forward_dynamics(model, ws, times, q0, qd0, model.analysis.gravity, settings, functions, progress)
         gravity = model.analysis.gravity if analysis == "inverse" else None
-        return K.solve_kinematics(model, ws, times, functions, progress=progress, q_start=q0, gravity=gravity)
+        return K.solve_kinematics(model, ws, times, functions, progress=progress, q_start=q0, gravity=gravity,
+                                  method=method)
     assembled = assemble(model, file, workspace=ws)
     t0 = float(times[0])
     try:
@@ -343,7 +450,8 @@ def _run(model: Model, ws: Workspace, file: str, analysis: str, times, functions
         qd0 = D.project_velocities(model, ws, q0, model.qd_init, functions, t0, model.qd_init_given)
         return D.forward_dynamics(model, ws, times, q0, qd0, model.analysis.gravity, settings, functions, progress)
     gravity = model.analysis.gravity if analysis == "inverse" else None  # the multipliers too
-    return K.solve_kinematics(model, ws, times, functions, progress=progress, q_start=q0, gravity=gravity)
+    return K.solve_kinematics(model, ws, times, functions, progress=progress, q_start=q0, gravity=gravity,
+                              method=method)
 
 
 @contextmanager

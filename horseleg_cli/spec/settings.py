@@ -32,6 +32,12 @@ ANALYSES = ("kinematic", "inverse", "dynamic")
 INTEGRATORS = ("euler", "semi-implicit-euler", "rk4", "RK45", "DOP853", "Radau", "BDF", "LSODA")
 FIXED_STEP = INTEGRATORS[:3]  # the rest are scipy's adaptive methods
 LINEAR_SOLVERS = ("auto", "dense", "sparse")
+# the position solver of kinematic and inverse runs: the closed-form one where the mechanism decomposes
+# (auto), or either, forced (core.kinematics.kinematic_method)
+KINEMATICS = ("auto", "constructive", "newton")
+# the datasets a run keeps: every one of docs/results-format.md (all), or (motion, a sweep member's
+# default) all but the body rates and the joint reactions, half a run's bytes that no command reads
+STORES = ("all", "motion")
 STANDARD_GRAVITY = 9.81  # m/s^2, downwards, where the file gives no gravity
 
 
@@ -54,6 +60,8 @@ class RunOptions:
     rtol: float | None = None
     atol: float | None = None
     linear_solver: str = "auto"  # "auto" is the default and leaves the choice to the solver
+    kinematics: str = "auto"  # the position solver of kinematic and inverse runs (KINEMATICS)
+    store: str = "all"  # the datasets a run keeps (STORES); recorded as the run attribute `store`
 
     def validate(self) -> RunOptions:
         """Refuse values that make no sense, before anything runs (UsageError, exit code 2)."""
@@ -67,7 +75,8 @@ class RunOptions:
             v = getattr(self, name)
             if v is not None and not (math.isfinite(v) and v >= 0):
                 raise UsageError(f"--{name} must be a finite number >= 0 (got {v})")
-        for name, allowed in (("analysis", ANALYSES), ("integrator", INTEGRATORS), ("linear_solver", LINEAR_SOLVERS)):
+        for name, allowed in (("analysis", ANALYSES), ("integrator", INTEGRATORS), ("linear_solver", LINEAR_SOLVERS),
+                              ("kinematics", KINEMATICS), ("store", STORES)):
             v = getattr(self, name)
             if v is not None and v not in allowed:
                 raise UsageError(f"unknown --{name.replace('_', '-')} '{v}' (allowed: {', '.join(allowed)})")
@@ -76,7 +85,7 @@ class RunOptions:
     def given(self) -> dict[str, Any]:
         """The fields this layer sets, for the run's attributes (`option.<name>`)."""
         return {k: v for k, v in dataclasses.asdict(self).items()
-                if v is not None and not (k == "linear_solver" and v == "auto")}
+                if v is not None and not (k in ("linear_solver", "kinematics") and v == "auto") and k != "store"}
 
     def over(self, below: RunOptions) -> RunOptions:
         """This layer on top of `below`: one layer that sets what either sets, this one winning."""
@@ -106,6 +115,7 @@ class Settings:
     rtol: float = 1e-8
     atol: float = 1e-10
     linear_solver: str = "auto"
+    kinematics: str = "auto"
     # (x, y); the compiled model's is a read-only numpy array, which the solvers compute with, so
     # comparing two Settings leaves it out
     gravity: Any = field(default=None, compare=False)
