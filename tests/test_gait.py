@@ -396,6 +396,21 @@ def test_specific_resistance():
         specific_resistance(10.0, 0.0, 0.5, 0.5, 2.0)
 
 
+@pytest.mark.parametrize("tau", [0.1, 0.5, 1.0])
+def test_walking_speed_metric_is_the_stride_over_the_stance_time(tau):
+    """On the cosine path the stance time is (T / π) arccos(1 − τ) in closed form and the stride
+    0.6, so the metric is 0.6 / that time; a foot never in stance has none."""
+    T = math.pi
+    t = cycle(4000, T, periods=2.0)
+    theta = 2 * math.pi * t / T
+    pos = path(0.3 * np.sin(theta), -np.cos(theta))
+    m = gait_metrics(t, pos, period=T, rule=absolute(tau))
+    assert m.walking_speed == pytest.approx(0.6 / math.acos(1 - tau), rel=1e-4)
+    assert m.to_json()["walking_speed"] == m.walking_speed
+    never = gait_metrics(t, pos, period=T, rule=absolute(0.0, ground_line=-2.0))
+    assert never.duty_factor == 0.0 and never.walking_speed is None
+
+
 # ------------------------------------------------------------------------------ properties
 fourier = st.lists(st.tuples(st.floats(-1, 1), st.floats(0, 2 * math.pi)), min_size=1, max_size=4)
 

@@ -363,6 +363,8 @@ class GaitMetrics:
     # the speed trend into and out of the main stance's touchdown, m/s^2 (None without a touchdown)
     speed_rise_before_touchdown: float | None = None
     speed_drop_after_touchdown: float | None = None
+    # stride / (duty factor * T), m/s: the foot covers its stride on the ground (None: never in stance)
+    walking_speed: float | None = None
     period: float = field(default=float("nan"))
 
     def to_json(self) -> dict:
@@ -463,6 +465,7 @@ def gait_metrics(time, position, velocity=None, acceleration=None, *, period: fl
         t_accel_max_rel_liftoff=rel(i_acc, liftoffs),
         speed_rise_before_touchdown=rise,
         speed_drop_after_touchdown=drop,
+        walking_speed=walking_speed(stride, duty, T),
         period=T,
     )
 

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from horseleg_cli.api.mechanism import Mechanism, source_text
+from horseleg_cli.api.targets import Targets
 from horseleg_cli.errors import FitInfeasibleError, SpecError, UsageError
 
 
@@ -89,25 +90,27 @@ class CheckReport:
         return write_junit(path, junit_suites(self.reports), name="horseleg check", force=force, inputs=inputs)
 
 
-def run_check(files: Iterable[Mechanism | str | PathLike], targets: Iterable[str | PathLike] | None = None, *,
-              jobs: int = 1, scheduler: str | None = None, junit: str | PathLike | None = None, force: bool = False,
+def run_check(files: Iterable[Mechanism | str | PathLike],
+              targets: Iterable[Targets | str | PathLike] | None = None, *, jobs: int = 1,
+              scheduler: str | None = None, junit: str | PathLike | None = None, force: bool = False,
               on_start: Callable[[int, list[str]], None] | None = None,
               on_result: Callable[[Any], None] | None = None) -> CheckReport:
     """Run what the targets need (each run once) and evaluate them. `files`: mechanism files,
-    directories of them (*.yaml, *.yml) or Mechanisms; `targets`: targets files for every file, in
-    place of their own `expect:` blocks. A file that cannot be checked is reported (its error in its
-    report), not raised. `junit`: also write a JUnit report there. `on_start(runs, skipped)` and
-    `on_result(run)` report progress."""
+    directories of them (*.yaml, *.yml) or Mechanisms; `targets`: targets files (paths or
+    `Targets`) for every file, in place of their own `expect:` blocks. A file that cannot be
+    checked is reported (its error in its report), not raised. `junit`: also write a JUnit report
+    there. `on_start(runs, skipped)` and `on_result(run)` report progress."""
+    from horseleg_cli.api.targets import targets_path, targets_source
     from horseleg_cli.check.evaluate import FilePlan, expand_inputs, plan_check, plan_files, run_plans
     from horseleg_cli.errors import HorselegError
     from horseleg_cli.io.outputs import check_output
-    from horseleg_cli.spec.targets import load_targets
 
     given = list(files)
     paths, skipped = expand_inputs([f for f in given if not isinstance(f, Mechanism)])
     targets = list(targets or [])
-    sources = [load_targets(t) for t in targets]
-    inputs = [*paths, *targets]  # a report is never written over one of them
+    sources = [targets_source(t) for t in targets]
+    # a report is never written over one of them
+    inputs = [*paths, *(p for p in map(targets_path, targets) if p is not None)]
     if junit is not None:
         check_output(junit, force, inputs=inputs)
     plans = plan_files(paths, sources)
@@ -125,14 +128,15 @@ def run_check(files: Iterable[Mechanism | str | PathLike], targets: Iterable[str
     return report
 
 
-def check(files: Iterable[Mechanism | str | PathLike], targets: Iterable[str | PathLike] | None = None, *,
+def check(files: Iterable[Mechanism | str | PathLike] | Mechanism | str | PathLike,
+          targets: Iterable[Targets | str | PathLike] | Targets | str | PathLike | None = None, *,
           jobs: int = 1, scheduler: str | None = None, junit: str | PathLike | None = None,
           force: bool = False) -> dict[str, Any]:
     """What `check --json` prints: `{"passed", "targets": [{"file", "name", "wanted", "got", "pass",
     ...}], "files": [...]}` (see `run_check`)."""
-    if isinstance(files, str | PathLike):
+    if isinstance(files, str | PathLike | Mechanism):
         files = [files]
-    if isinstance(targets, str | PathLike):
+    if isinstance(targets, str | PathLike | Targets):
         targets = [targets]
     return run_check(files, targets, jobs=jobs, scheduler=scheduler, junit=junit, force=force).to_json()
 
@@ -207,7 +211,8 @@ def fit_date() -> str:
     return datetime.datetime.now(datetime.UTC).date().isoformat()
 
 
-def fit(mechanism: Mechanism | str | PathLike, targets: str | PathLike | None = None, *, seed: int = 0, jobs: int = 1,
+def fit(mechanism: Mechanism | str | PathLike, targets: Targets | str | PathLike | None = None, *, seed: int = 0,
+        jobs: int = 1,
         scheduler: str | None = None, max_evaluations: int | None = None, output: str | PathLike | None = None,
         force: bool = False, on_progress: Callable | None = None, on_warning: Callable[[str], None] | None = None,
         command: str | None = None) -> FitResult:
@@ -221,16 +226,18 @@ def fit(mechanism: Mechanism | str | PathLike, targets: str | PathLike | None = 
     candidate meets the constraints). A fit whose result misses a target is returned (`passed`
     False)."""
     from horseleg_cli import __version__
+    from horseleg_cli.api.targets import targets_path, targets_source
     from horseleg_cli.check.evaluate import cost as targets_cost
     from horseleg_cli.fit import search as F
     from horseleg_cli.io.outputs import check_output
-    from horseleg_cli.spec.targets import inline_targets, load_targets
+    from horseleg_cli.spec.targets import inline_targets
 
     text, file, _, _ = source_text(mechanism, written=True)
-    inputs = [file, *([targets] if targets is not None else [])]
+    read = targets_path(targets) if targets is not None else None
+    inputs = [file, *([read] if read is not None else [])]
     out = check_output(output, force, inputs=inputs) if output is not None else None
     if targets is not None:
-        source = load_targets(targets)
+        source = targets_source(targets)
     else:
         from horseleg_cli.spec.load import parse_spec
 
@@ -256,7 +263,8 @@ def fit(mechanism: Mechanism | str | PathLike, targets: str | PathLike | None = 
     evaluations, constraints = F.report_fitted(plan, outcome, body, str(out) if out is not None else f"{file} (fitted)")
     cost = targets_cost(evaluations)
     if command is None:
-        command = f"horseleg_cli.fit({file!r}" + (f", targets={str(targets)!r}" if targets is not None else "") + \
+        given = targets.file if isinstance(targets, Targets) else targets
+        command = f"horseleg_cli.fit({file!r}" + (f", targets={str(given)!r}" if targets is not None else "") + \
             f", seed={seed})"
     header = F.header_lines(command, __version__, fit_date(), seed, cost, evaluations, outcome)
     passed = all(e.passed for e in evaluations) and all(c["pass"] for c in constraints)

@@ -347,7 +347,7 @@ def _metric_problems(t: T.MetricTarget, src: T.LoadedTargets, i: int, model: Mod
     return []
 
 
-METRIC_UNITS = {"duty_factor": "", "foot_speed_min": "m/s", "foot_speed_max": "m/s",
+METRIC_UNITS = {"duty_factor": "", "foot_speed_min": "m/s", "foot_speed_max": "m/s", "walking_speed": "m/s",
                 "speed_rise_before_touchdown": "m/s^2", "speed_drop_after_touchdown": "m/s^2",
                 "foot_acceleration_max": "m/s^2", "period": "s", "power_mean": "W", "power_mean_positive": "W",
                 "power_mean_negative": "W"}
