@@ -22,6 +22,8 @@ Residuals (|r| ≤ 1 ⇔ pass, by construction `pass` is |r| ≤ 1):
 * loop range: (Δlo, Δhi) / tolerance, r the larger in magnitude (the ends are compared modulo whole
   turns);
 * path: the largest distance / tolerance;
+* trend: the hinge of a `min: 0` target on the smallest step between consecutive runs (signed so
+  the wanted direction is positive): r = -1 at a flat step, 0 at `scale` (default 1) and above;
 * a target that cannot be evaluated on its run (the run stopped, the metric is undefined): `PENALTY`.
 
 A target's run is its `drivers`, its `set` overrides and its analysis: the target's, else the
@@ -155,7 +157,7 @@ class PlannedTarget:
     name: str
     kind: str
     target: Any  # a spec.targets target
-    run: int  # index into CheckPlan.requests
+    run: int  # index into CheckPlan.requests (a trend's first run)
     location: str
     wanted: str
     unit: str = ""
@@ -165,6 +167,13 @@ class PlannedTarget:
     reference_file: str | None = None  # where the reference was read from (None: inline samples)
     length_scale: float = 1.0  # m per unit of the mechanism file
     length_unit: str = "m"
+    runs: tuple[int, ...] = ()  # a trend's runs, in the order of its driver's values
+    at: tuple[str, ...] = ()  # a trend's driver values (levels, or numbers in the file's units)
+
+    @property
+    def run_indices(self) -> tuple[int, ...]:
+        """Every run the target reads (one, or a trend's)."""
+        return self.runs or (self.run,)
 
 
 @dataclass
@@ -195,7 +204,8 @@ class CheckPlan:
         if len(runs) != len(self.requests):
             raise ValueError(f"{len(self.requests)} runs planned, {len(runs)} given")
         cache: dict = {}
-        return [evaluate_target(pt, runs[pt.run], self.file, self.requests[pt.run].label, cache)
+        return [evaluate_target(pt, [runs[k] for k in pt.runs] if pt.runs else runs[pt.run], self.file,
+                                self.requests[pt.run].label, cache)
                 for pt in self.targets]
 
 
@@ -229,7 +239,7 @@ def plan_check(text: str, file: str, sources: Sequence[T.LoadedTargets] | None =
         flagged = {p[1] for p, _ in named if len(p) > 1}  # targets already told about
         problems = [(src.where(p), m) for p, m in named] + _parameter_problems(src, text, file)
         for i, t in enumerate(src.spec.targets):
-            if isinstance(t, T.MetricTarget):
+            if isinstance(t, T.MetricTarget | T.TrendTarget):
                 problems += _metric_problems(t, src, i, model, loaded)
             overrides = tuple(Override(p, v) for p, v in t.set_.items())
             okey = json.dumps([[o.path, o.value] for o in overrides], default=str)
@@ -239,7 +249,7 @@ def plan_check(text: str, file: str, sources: Sequence[T.LoadedTargets] | None =
                 problems.append((_where(src, i, "set"), f"this override makes the mechanism invalid: "
                                  f"{checked_overrides[okey]}"))
             explicit = t.analysis or src.spec.run.analysis
-            needs_torque = isinstance(t, T.MetricTarget) and t.metric.startswith("drivers.")
+            needs_torque = isinstance(t, T.MetricTarget | T.TrendTarget) and t.metric.startswith("drivers.")
             if explicit == "kinematic" and needs_torque:
                 problems.append((_where(src, i, "metric"), f"{t.metric} needs driver efforts: an inverse or "
                                  "dynamic run, not analysis: kinematic"))
@@ -248,10 +258,18 @@ def plan_check(text: str, file: str, sources: Sequence[T.LoadedTargets] | None =
                 bad = _first_problem(lambda d=drivers: resolve_drivers(model, d, option="drivers"))
                 if bad:
                     problems.append((_where(src, i, "drivers"), bad))
-            base = (drivers, okey, src.spec.run.options())
-            pending.append((src, i, t, base, explicit is None, explicit or model.analysis.analysis))
+            bases = []  # the runs the target reads: one, or a trend's, one per value of its driver
+            trend = isinstance(t, T.TrendTarget) and i not in flagged  # (a flagged one names what is missing)
+            for settings in _trend_settings(t, loaded) if trend else [drivers]:
+                if trend:
+                    bad = _first_problem(lambda d=settings: resolve_drivers(model, d, option="over"))
+                    if bad:
+                        problems.append((_where(src, i, "over"), bad))
+                        break
+                bases.append((settings, okey, src.spec.run.options()))
+            pending.append((src, i, t, tuple(bases), explicit is None, explicit or model.analysis.analysis))
             if explicit is None and needs_torque and model.analysis.analysis == "kinematic":
-                upgrade.add(base)
+                upgrade.update(bases)
         if problems:
             raise SpecError(src.file, problems)
     requests: list[RunRequest] = []
@@ -259,28 +277,46 @@ def plan_check(text: str, file: str, sources: Sequence[T.LoadedTargets] | None =
     planned: list[PlannedTarget] = []
     names: dict[str, int] = {}
     problems = []
-    for src, i, t, base, defaulted, analysis in pending:
-        if defaulted and analysis == "kinematic" and base in upgrade:
-            analysis = "inverse"
-        key = (*base, analysis)
-        if key not in index_of:
-            index_of[key] = len(requests)
-            drivers, _, run_layer = base
-            overrides = tuple(Override(p, v) for p, v in t.set_.items())
-            options = RunOptions(analysis=analysis).over(run_layer)
-            requests.append(RunRequest(text, file, len(requests), _run_label(drivers, overrides, analysis, model),
-                                       options, overrides, drivers))
+    for src, i, t, bases, defaulted, analysis in pending:
+        indices = []
+        for base in bases:
+            run_analysis = "inverse" if defaulted and analysis == "kinematic" and base in upgrade else analysis
+            key = (*base, run_analysis)
+            if key not in index_of:
+                index_of[key] = len(requests)
+                drivers, _, run_layer = base
+                overrides = tuple(Override(p, v) for p, v in t.set_.items())
+                options = RunOptions(analysis=run_analysis).over(run_layer)
+                requests.append(RunRequest(text, file, len(requests),
+                                           _run_label(drivers, overrides, run_analysis, model), options, overrides,
+                                           drivers))
+            indices.append(index_of[key])
         name = t.name or default_name(t)
         names[name] = names.get(name, 0) + 1
         if names[name] > 1:
             name = f"{name} #{names[name]}"
         try:
-            planned.append(_planned(t, src, i, name, index_of[key], model, loaded))
+            pt = _planned(t, src, i, name, indices[0], model, loaded)
+            if isinstance(t, T.TrendTarget):
+                pt = dataclasses.replace(pt, runs=tuple(indices), at=tuple(v for _, v in _trend_values(t, loaded)))
+            planned.append(pt)
         except SpecError as exc:  # a reference that cannot be used
             problems += [(exc.file, p) for p in exc.problems]
     if problems:
         raise SpecError(problems[0][0], [p for _, p in problems])
     return CheckPlan(file, text, requests, planned, list(dict.fromkeys(s.file for s in sources)))
+
+
+def _trend_values(t: T.TrendTarget, loaded: LoadedSpec) -> list[tuple[str, str]]:
+    """(driver, value) of each of a trend's runs, in order (values as `drivers:` takes them)."""
+    levels = dict(getattr(loaded.spec.drivers[t.driver], "levels", None) or {})
+    return [(t.driver, v) for v in t.values(levels)]
+
+
+def _trend_settings(t: T.TrendTarget, loaded: LoadedSpec) -> list[tuple[tuple[str, str], ...]]:
+    """The driver settings of each of a trend's runs: its own driver's value with the others held."""
+    held = [(k, str(v)) for k, v in t.drivers.items()]
+    return [tuple(sorted([*held, dv])) for dv in _trend_values(t, loaded)]
 
 
 def _first_problem(call: Callable[[], Any]) -> str | None:
@@ -317,9 +353,9 @@ def metric_names(model: Model) -> list[str]:
     return names
 
 
-def _metric_problems(t: T.MetricTarget, src: T.LoadedTargets, i: int, model: Model,
+def _metric_problems(t: T.MetricTarget | T.TrendTarget, src: T.LoadedTargets, i: int, model: Model,
                      loaded: LoadedSpec) -> list[tuple[str, str]]:
-    where = _where(src, i, "metric")
+    where = _where(src, i, "trend" if isinstance(t, T.TrendTarget) else "metric")
     known = metric_names(model)
     if t.metric not in known:
         hint = suggest(t.metric, known)
@@ -368,7 +404,7 @@ def _planned(t, src: T.LoadedTargets, i: int, name: str, run: int, model: Model,
     where = _where(src, i)
     scale, unit = model.units.length, loaded.spec.units.length
     common = dict(name=name, kind=kind, target=t, run=run, location=where, length_scale=scale, length_unit=unit)
-    if isinstance(t, T.MetricTarget):
+    if isinstance(t, T.MetricTarget | T.TrendTarget):
         u = metric_unit(t.metric, model)
         return PlannedTarget(**common, wanted=wanted_text(t, u), unit=u, rule=target_rule(loaded.spec, t.gait))
     if isinstance(t, T.StatusTarget):
@@ -427,6 +463,8 @@ def default_name(t) -> str:
         return "status" + _at(t)
     if isinstance(t, T.LoopTarget):
         return f"{t.loop}.{t.angle}" + _at(t)
+    if isinstance(t, T.TrendTarget):
+        return f"{t.metric} {t.direction} over {t.driver}" + _at(t)
     src = FsPath(t.path.reference).name if t.path.reference else "samples"
     return f"path of {t.path.point} vs {src}" + _at(t)
 
@@ -446,14 +484,18 @@ def wanted_text(t, unit: str = "") -> str:
         return f"{t.status}{extra}"
     if isinstance(t, T.LoopTarget):
         return f"[{_num(t.range[0])}, {_num(t.range[1])}] +/- {_num(t.tolerance)} deg"
+    if isinstance(t, T.TrendTarget):
+        over = t.over[t.driver]
+        values = over if isinstance(over, str) else ", ".join(v if isinstance(v, str) else _num(v) for v in over)
+        return f"{'rises' if t.direction == 'increasing' else 'falls'} at every step of {t.driver} = {values}"
     return f"distance <= {_num(t.tolerance)}{u}"
 
 
 # -------------------------------------------------------------------------------- evaluation
-def evaluate_target(pt: PlannedTarget, run: RunData, file: str = "", run_label: str = "",
+def evaluate_target(pt: PlannedTarget, run: RunData | Sequence[RunData], file: str = "", run_label: str = "",
                     cache: dict | None = None) -> Evaluation:
-    """One target on its run's data. `cache` (a dict shared over one evaluation pass) keeps the
-    metrics of a run computed once for all the targets reading it."""
+    """One target on its run's data (a trend: its runs', in order). `cache` (a dict shared over one
+    evaluation pass) keeps the metrics of a run computed once for all the targets reading it."""
     t0 = _time.perf_counter()
     cache = {} if cache is None else cache
     ev = _EVALUATORS[pt.kind](pt, run, cache)
@@ -477,8 +519,9 @@ def _stopped(run: RunData) -> str | None:
     return f"the run did not finish (status {status}{': ' + message if message else ''})"
 
 
-def _eval_metric(pt: PlannedTarget, run: RunData, cache: dict) -> Evaluation:
-    t: T.MetricTarget = pt.target
+def _metric_of(pt: PlannedTarget, run: RunData, cache: dict) -> tuple[float | None, str]:
+    """The target's metric on `run` under its stance rule, or None and why not. `cache` keeps each
+    run's metrics per rule, computed once for every target reading them."""
     key = (id(run), pt.rule)
     if key not in cache:
         try:
@@ -487,13 +530,20 @@ def _eval_metric(pt: PlannedTarget, run: RunData, cache: dict) -> Evaluation:
             cache[key] = (None, f"the metrics cannot be taken: {exc}")
     metrics, note = cache[key]
     if metrics is None:
-        return _unanswered(note)
+        return None, note
     got: Any = metrics
-    for part in t.metric.split("."):
+    for part in pt.target.metric.split("."):
         got = got.get(part) if isinstance(got, dict) else None
     if got is None or not math.isfinite(float(got)):
-        return _unanswered(f"{t.metric} is not defined for this run")
-    got = float(got)
+        return None, f"{pt.target.metric} is not defined for this run"
+    return float(got), ""
+
+
+def _eval_metric(pt: PlannedTarget, run: RunData, cache: dict) -> Evaluation:
+    t: T.MetricTarget = pt.target
+    got, note = _metric_of(pt, run, cache)
+    if got is None:
+        return _unanswered(note)
     if t.value is not None:
         tol = t.abs_tolerance()
         d = got - float(t.value)
@@ -598,6 +648,28 @@ def _eval_path(pt: PlannedTarget, run: RunData, cache: dict) -> Evaluation:
     return Evaluation("", "", "", "", got, tol - got, False, got / tol, components, note=note)
 
 
+def _eval_trend(pt: PlannedTarget, runs: Sequence[RunData], cache: dict) -> Evaluation:
+    """got and margin: the smallest step between consecutive runs, signed so that the wanted
+    direction is positive (a pass: >= 0); `values` and `at` list every run's metric and setting."""
+    t: T.TrendTarget = pt.target
+    values = []
+    for run, at in zip(runs, pt.at, strict=True):
+        got, note = _metric_of(pt, run, cache)
+        if got is None:
+            return _unanswered(f"{t.driver} = {at}: {note}")
+        values.append(got)
+    sign = 1.0 if t.direction == "increasing" else -1.0
+    steps = [sign * (b - a) for a, b in zip(values, values[1:], strict=False)]
+    k = min(range(len(steps)), key=steps.__getitem__)
+    smallest = steps[k]
+    r = -max(1.0 - smallest / t.hinge_scale(), 0.0)
+    at = [a if not T.is_number(a) else number_text(float(a), 4) for a in pt.at]  # levels by name
+    note = (f"smallest step from {t.driver} = {at[k]} to {at[k + 1]}; values "
+            + ", ".join(number_text(v, 4) for v in values))
+    return Evaluation("", "", "", "", smallest, smallest, False, r, (r,), note=note,
+                      extra={"values": values, "at": list(pt.at)})
+
+
 def residual_count(pt: PlannedTarget) -> int:
     """How many residual components a target gives when it can be evaluated (fit's least squares
     needs a vector of one length): 2 for a loop range, 2 per reference sample for a path, else 1."""
@@ -609,7 +681,7 @@ def residual_count(pt: PlannedTarget) -> int:
 
 
 _EVALUATORS: dict[str, Callable[[PlannedTarget, RunData, dict], Evaluation]] = {
-    "metric": _eval_metric, "status": _eval_status, "loop": _eval_loop, "path": _eval_path,
+    "metric": _eval_metric, "status": _eval_status, "loop": _eval_loop, "path": _eval_path, "trend": _eval_trend,
 }
 
 
@@ -735,9 +807,10 @@ def run_plans(plans: Sequence[FilePlan], *, jobs: int = 1, scheduler: str | None
         evals = plan.evaluate(runs)
         readers = [0] * len(plan.requests)
         for pt in plan.targets:
-            readers[pt.run] += 1
+            for k in pt.run_indices:
+                readers[k] += 1
         for pt, ev in zip(plan.targets, evals, strict=True):
-            ev.time += spent.get(off + pt.run, 0.0) / readers[pt.run]
+            ev.time += sum(spent.get(off + k, 0.0) / readers[k] for k in pt.run_indices)
         reports.append(FileReport(fp.file, evals, None, plan.sources, len(plan.requests)))
     return reports
 

@@ -385,14 +385,15 @@ def conditioning_of(model, traj) -> np.ndarray:
 
 def subplan(plan: CheckPlan, targets: Sequence[int], dt: float | None) -> CheckPlan:
     """The plan of some of the targets, with only the runs they read (at time step `dt`, if given)."""
-    used = sorted({plan.targets[i].run for i in targets})
+    used = sorted({k for i in targets for k in plan.targets[i].run_indices})
     renumber = {old: new for new, old in enumerate(used)}
     requests = []
     for new, old in enumerate(used):
         r = plan.requests[old]
         options = RunOptions(dt=dt).over(r.options)
         requests.append(dataclasses.replace(r, index=new, options=options))
-    chosen = [dataclasses.replace(plan.targets[i], run=renumber[plan.targets[i].run]) for i in targets]
+    chosen = [dataclasses.replace(pt, run=renumber[pt.run], runs=tuple(renumber[k] for k in pt.runs))
+              for pt in (plan.targets[i] for i in targets)]
     return dataclasses.replace(plan, requests=requests, targets=chosen)
 
 

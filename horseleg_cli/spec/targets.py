@@ -2,7 +2,7 @@
 (minimise the weighted residuals), written in a targets file (`schema_version: 1`) or inline in a
 mechanism file under `expect:`.
 
-A target is one of four kinds, told apart by the key it carries:
+A target is one of five kinds, told apart by the key it carries:
 
 * ``metric``: a gait or driver metric as `summary --json` prints it (SI units), e.g. ``stride_length``
   or ``drivers.crank.effort_peak``; with ``value`` and ``tolerance`` (absolute, or "N%" of |value|),
@@ -12,7 +12,10 @@ A target is one of four kinds, told apart by the key it carries:
 * ``loop``: the range of a declared loop's ``input`` or ``output`` angle (degrees, as `classify`
   reports it) with a ``tolerance`` in degrees;
 * ``path``: a point's path against a reference (an export CSV, a results file, or inline samples),
-  the largest distance in the mechanism file's length unit, matched in time.
+  the largest distance in the mechanism file's length unit, matched in time;
+* ``trend``: a metric that rises (or falls) at every step of one driver's values ``over`` several
+  runs (a list of levels and numbers, or ``A:B:N``, N values from A to B), e.g. a depth that grows
+  with L3.
 
 Every kind takes an optional ``name`` and ``weight`` and the run it reads: driver ``drivers``
 (levels or values in file units), ``set`` overrides (as `--set`) and an ``analysis``. The
@@ -50,7 +53,7 @@ from horseleg_cli.spec.source import Path, SourceMap, YamlProblem, load_yaml
 from horseleg_cli.spec.types import Finite, NonNegative, Positive, SchemaVersion
 
 SCHEMA_VERSION = 1
-KINDS = ("metric", "status", "loop", "path")
+KINDS = ("metric", "status", "loop", "path", "trend")
 TAG_PREFIX = "target:"  # the union tags below; spec.load drops them from error locations
 # What a run can end with: `ok`, the core's numerical stops, `interrupted`, and `error` (a run that
 # could not start, e.g. an override that makes the file invalid or unassemblable).
@@ -265,11 +268,97 @@ class PathTarget(_Target):
     tolerance: Positive = Field(description="largest allowed distance, in the mechanism file's length unit")
 
 
+def _over_range(text: str) -> tuple[str, str, int] | None:
+    """'A:B:N' -> (A, B, N): N values from A to B (levels or numbers), ends included; else None."""
+    parts = [p.strip() for p in text.split(":")]
+    if len(parts) != 3 or not all(parts):
+        return None
+    try:
+        count = int(parts[2])
+    except ValueError:
+        return None
+    return parts[0], parts[1], count
+
+
+def _over_values(v: Any) -> Any:
+    if isinstance(v, str):
+        found = _over_range(v)
+        if found is None:
+            raise _problem(f"'{v}' is neither a list of levels and values nor a range 'A:B:N' (e.g. 'min:max:7')")
+        if found[2] < 2:
+            raise _problem(f"'{v}': a trend needs at least 2 values")
+        return v.strip()
+    if isinstance(v, list | tuple) and len(v) < 2:
+        raise _problem("a trend needs at least 2 values")
+    return v
+
+
+OverValues = Annotated[list[Word | Finite] | str, BeforeValidator(_over_values)]
+
+
+class TrendTarget(_Target):
+    """A metric that rises (`direction: increasing`) or falls at every step of one driver's values
+    `over` several runs: the smallest step, signed so that the wanted direction is positive, must
+    be >= 0. `over` is {driver: values}, the values a list of levels and numbers (file units) or a
+    range 'A:B:N' (N values from A to B, ends included; A and B levels or numbers). The other
+    fields are a metric target's: `drivers` holds the other drivers, `gait` the stance rule."""
+
+    trend: str = Field(
+        min_length=1, pattern=r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z0-9_.\-]+)?$",
+        description="a metric name, or drivers.<driver>.<metric>",
+    )
+    over: dict[Word, OverValues] = Field(description="one driver and its values, in order")
+    direction: Literal["increasing", "decreasing"] = "increasing"
+    scale: Positive | None = Field(
+        None, description="the residual falls from 1 at a flat step to 0 at a step this large (default: 1)")
+    gait: GroundSettings | None = None
+
+    @property
+    def metric(self) -> str:
+        return self.trend
+
+    @property
+    def driver(self) -> str:
+        return next(iter(self.over))
+
+    @model_validator(mode="after")
+    def _one_driver(self) -> TrendTarget:
+        if len(self.over) != 1:
+            raise _problem(f"over names one driver and its values (got {len(self.over)} drivers)")
+        if self.driver in self.drivers:
+            raise _problem(f"driver '{self.driver}' is both in over and in drivers")
+        return self
+
+    def hinge_scale(self) -> float:
+        return 1.0 if self.scale is None else float(self.scale)
+
+    def values(self, levels: dict[str, float]) -> list[str]:
+        """The driver settings of the runs, in order, as `drivers:` takes them: a level by its name
+        (so the run is the one a target at that level reads), a number as its text (file units).
+        `levels`: the driver's declared levels (file units)."""
+        over = self.over[self.driver]
+        if not isinstance(over, str):
+            return [v if isinstance(v, str) else repr(float(v)) for v in over]
+        a, b, count = _over_range(over)
+        ends = [float(levels[e]) if e in levels else float(e) for e in (a, b)]
+        step = (ends[1] - ends[0]) / (count - 1)
+        inner = [repr(float(ends[0] + k * step)) for k in range(1, count - 1)]
+        return [a, *inner, b]
+
+    def ends(self) -> list[str]:
+        """The values a check of names must look at: each listed one, or the range's two ends."""
+        over = self.over[self.driver]
+        if isinstance(over, str):
+            a, b, _ = _over_range(over)
+            return [a, b]
+        return [v for v in over if isinstance(v, str)]
+
+
 def _kind(value: Any) -> str | None:
     if isinstance(value, dict):
         found = [k for k in KINDS if k in value]
         return TAG_PREFIX + found[0] if len(found) == 1 else None
-    for k, cls in zip(KINDS, (MetricTarget, StatusTarget, LoopTarget, PathTarget), strict=True):
+    for k, cls in zip(KINDS, (MetricTarget, StatusTarget, LoopTarget, PathTarget, TrendTarget), strict=True):
         if isinstance(value, cls):
             return TAG_PREFIX + k
     return None
@@ -279,11 +368,12 @@ Target = Annotated[
     Annotated[MetricTarget, Tag(TAG_PREFIX + "metric")]
     | Annotated[StatusTarget, Tag(TAG_PREFIX + "status")]
     | Annotated[LoopTarget, Tag(TAG_PREFIX + "loop")]
-    | Annotated[PathTarget, Tag(TAG_PREFIX + "path")],
+    | Annotated[PathTarget, Tag(TAG_PREFIX + "path")]
+    | Annotated[TrendTarget, Tag(TAG_PREFIX + "trend")],
     Discriminator(
         _kind,
         custom_error_type="target_kind",
-        custom_error_message="a target is a mapping with exactly one of the keys metric, status, loop, path",
+        custom_error_message="a target is a mapping with exactly one of the keys metric, status, loop, path, trend",
     ),
 ]
 
@@ -527,7 +617,7 @@ def check_target_names(expect: Expectations, mechanism) -> list[tuple[Path, str]
                                  f"no driver named '{name}'{suggest(name, drivers)}; drivers: {listed}"))
                 continue
             levels = getattr(drivers[name], "levels", None) or {}
-            if isinstance(value, str) and value not in levels and not _is_number(value):
+            if isinstance(value, str) and value not in levels and not is_number(value):
                 declared = ", ".join(levels) or "none declared"
                 problems.append(((*base, "drivers", name),
                                  f"driver '{name}': '{value}' is neither a number nor a level"
@@ -539,10 +629,26 @@ def check_target_names(expect: Expectations, mechanism) -> list[tuple[Path, str]
             elif getattr(loops[t.loop], t.angle) is None:
                 problems.append(((*base, "angle"), f"loop '{t.loop}' declares no {t.angle} angle "
                                  f"(add `{t.angle}: [P, Q]` or `[P, Q, R]` to it under loops:)"))
+        if isinstance(t, TrendTarget):
+            problems += _over_problems(t, drivers, base)
         if isinstance(t, PathTarget) and t.path.point not in points:
             problems.append(((*base, "path", "point"),
                              f"no point named '{t.path.point}'{suggest(t.path.point, points)}"))
     return problems + _fit_block_problems(expect, mechanism)
+
+
+def _over_problems(t: TrendTarget, drivers, base: Path) -> list[tuple[Path, str]]:
+    """A trend's driver must exist, and each value it names by text be one of its levels or a number."""
+    from horseleg_cli.spec.load import suggest
+
+    name = t.driver
+    where = (*base, "over", name)
+    if name not in drivers:
+        return [(where, f"no driver named '{name}'{suggest(name, drivers)}; drivers: {', '.join(drivers) or 'none'}")]
+    levels = getattr(drivers[name], "levels", None) or {}
+    return [(where, f"driver '{name}': '{v}' is neither a number nor a level{suggest(v, levels)} "
+             f"(levels: {', '.join(levels) or 'none declared'})")
+            for v in t.ends() if v not in levels and not is_number(v)]
 
 
 def _fit_block_problems(expect: Expectations, mechanism) -> list[tuple[Path, str]]:
@@ -576,7 +682,7 @@ def _fit_block_problems(expect: Expectations, mechanism) -> list[tuple[Path, str
             continue
         levels = getattr(drivers[name], "levels", None) or {}
         for i, v in enumerate(values):
-            if isinstance(v, str) and v not in levels and not _is_number(v):
+            if isinstance(v, str) and v not in levels and not is_number(v):
                 problems.append((("constraints", "drivers", name, i), f"driver '{name}': '{v}' is neither a number "
                                  f"nor a level{suggest(v, levels)} (levels: {', '.join(levels) or 'none declared'})"))
     for i, stage in enumerate(expect.stages or []):
@@ -587,7 +693,8 @@ def _fit_block_problems(expect: Expectations, mechanism) -> list[tuple[Path, str
     return problems
 
 
-def _is_number(text: str) -> bool:
+def is_number(text: str) -> bool:
+    """Text that reads as a finite number (a driver value rather than a level name)."""
     try:
         return math.isfinite(float(text))
     except ValueError:
