@@ -25,7 +25,7 @@ _HOMES = {
     "horseleg_cli.api.mechanism": ("Mechanism", "load", "loads", "schema", "validate"),
     "horseleg_cli.api.results": ("Result", "ResultsFile", "ground_rule", "info", "open", "summary"),
     "horseleg_cli.api.runs": ("Sweep", "simulate", "sweep"),
-    "horseleg_cli.api.targets": ("Targets", "load_targets"),
+    "horseleg_cli.api.targets": ("Targets", "load_targets", "loads_targets"),
     "horseleg_cli.api.workflows": ("CheckReport", "FitResult", "check", "classify", "classify_fourbar", "fit",
                                    "run_check"),
     "horseleg_cli.api.figures": ("animate", "export", "figure_data", "plot"),

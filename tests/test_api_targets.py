@@ -93,6 +93,15 @@ def test_fit_takes_a_targets_and_gives_the_files_fit(tmp_path, monkeypatch):
     assert by_object.text == by_path.text  # the header names the file either way
 
 
+def test_text_loads_as_the_file_does(tmp_path):
+    from_text = hl.loads_targets(FIT_FILE, file="inline.yaml")
+    assert from_text.file == "inline.yaml" and from_text.path is None and from_text.data == hl.load_targets(
+        _file(tmp_path)).data
+    with pytest.raises(SpecError) as err:
+        hl.loads_targets("schema_version: 1\ntargets: []\n", file="empty.yaml")
+    assert "empty.yaml" in str(err.value)
+
+
 def test_save_writes_the_text_and_never_over_the_file_it_read(tmp_path):
     path = _file(tmp_path)
     t = hl.load_targets(path)

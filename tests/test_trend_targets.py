@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 import horseleg_cli as hl
 from horseleg_cli.check import evaluate as C
@@ -22,18 +23,7 @@ RUN = {"analysis": "kinematic", "dt": 0.02, "t_end": 3.2}
 
 
 def _targets(body: list[dict]) -> hl.Targets:
-    data = {"schema_version": 1, "run": RUN, "targets": body}
-    return hl.load_targets(_write(data))
-
-
-def _write(data: dict) -> Path:
-    import tempfile
-
-    import yaml
-
-    path = Path(tempfile.mkdtemp()) / "t.yaml"
-    path.write_text(yaml.safe_dump(data, sort_keys=False))
-    return path
+    return hl.loads_targets(yaml.safe_dump({"schema_version": 1, "run": RUN, "targets": body}), file="t.yaml")
 
 
 def _own_run(value) -> dict:

@@ -1,4 +1,4 @@
-"""A targets file in Python: `load_targets` and `Targets`.
+"""A targets file in Python: `load_targets`, `loads_targets` and `Targets`.
 
 A `Targets` is a targets file (docs/targets.md), read and validated: what `check` evaluates and
 `fit` minimises. Like a `Mechanism` it is immutable; `replace` (a top-level block) and
@@ -117,6 +117,21 @@ def load_targets(path: str | PathLike) -> Targets:
     loaded = parse_targets(text, str(path))  # SpecError with the file's lines
     data, _ = load_yaml(text, str(path))
     return Targets(data, text, p, loaded)
+
+
+def loads_targets(text: str, *, file: str = "<text>") -> Targets:
+    """A targets file from its YAML text; `file` names it in messages (relative references start at
+    the current directory)."""
+    import dataclasses
+
+    from horseleg_cli.spec.source import load_yaml
+    from horseleg_cli.spec.targets import parse_targets
+
+    if not isinstance(text, str):
+        raise UsageError(f"loads_targets takes the YAML text (str), got {type(text).__name__}")
+    loaded = dataclasses.replace(parse_targets(text, file), base=Path("."))
+    data, _ = load_yaml(text, file)
+    return Targets(data, text, None, loaded)
 
 
 def targets_source(targets: Targets | str | PathLike):

@@ -22,6 +22,7 @@ Residuals (|r| ≤ 1 ⇔ pass, by construction `pass` is |r| ≤ 1):
 * loop range: (Δlo, Δhi) / tolerance, r the larger in magnitude (the ends are compared modulo whole
   turns);
 * path: the largest distance / tolerance;
+* classify: 0 when the loop's type, label and transmission are the ones asked for, else `PENALTY`;
 * trend: the hinge of a `min: 0` target on the smallest step between consecutive runs (signed so
   the wanted direction is positive): r = -1 at a flat step, 0 at `scale` (default 1) and above;
 * a target that cannot be evaluated on its run (the run stopped, the metric is undefined): `PENALTY`.
@@ -49,10 +50,13 @@ from horseleg_cli.analysis.gait import GaitMetrics, GroundRule, metrics_window
 from horseleg_cli.analysis.ground import target_rule
 from horseleg_cli.analysis.metrics import run_metrics
 from horseleg_cli.classification import fourbar as AC
+from horseleg_cli.classification.loop_entry import loop_entry
+from horseleg_cli.classification.run import LINEAR_THRESHOLD, RATE_FLOOR, declared_levels
 from horseleg_cli.errors import HorselegError, InputFileError, ModelError, SpecError
 from horseleg_cli.io.path_reference import PathReferenceError, read_path_reference
 from horseleg_cli.io.text import number_text
 from horseleg_cli.model.compile import Model, compile_model
+from horseleg_cli.model.graph import crank_sides, loop_definitions
 from horseleg_cli.simulation.run import RunOptions, RunRequest, period_of, resolve_drivers
 from horseleg_cli.spec import targets as T
 from horseleg_cli.spec.load import LoadedSpec, Override, parse_spec, read_text, suggest
@@ -167,8 +171,12 @@ class PlannedTarget:
     reference_file: str | None = None  # where the reference was read from (None: inline samples)
     length_scale: float = 1.0  # m per unit of the mechanism file
     length_unit: str = "m"
-    runs: tuple[int, ...] = ()  # a trend's runs, in the order of its driver's values
-    at: tuple[str, ...] = ()  # a trend's driver values (levels, or numbers in the file's units)
+    runs: tuple[int, ...] = ()  # a trend's runs, in the order of its driver's values; a classify target's levels
+    at: tuple[str, ...] = ()  # a trend's driver values (levels, or numbers in the file's units); the levels' labels
+    loop_def: Any = None  # a classify target's loop (model.graph.LoopDefinition) ...
+    crank: tuple = ()  # ... the rotational drivers' sides (model.graph.crank_sides) ...
+    reference: int = 0  # ... the position of the reference level among its runs ...
+    points: tuple[str, ...] = ()  # ... and the points whose positions it reads
 
     @property
     def run_indices(self) -> tuple[int, ...]:
@@ -260,7 +268,9 @@ def plan_check(text: str, file: str, sources: Sequence[T.LoadedTargets] | None =
                     problems.append((_where(src, i, "drivers"), bad))
             bases = []  # the runs the target reads: one, or a trend's, one per value of its driver
             trend = isinstance(t, T.TrendTarget) and i not in flagged  # (a flagged one names what is missing)
-            for settings in _trend_settings(t, loaded) if trend else [drivers]:
+            levels = [tuple(sorted(st)) for _, st, _ in declared_levels(model)] if isinstance(t, T.ClassifyTarget) \
+                else [drivers]
+            for settings in _trend_settings(t, loaded) if trend else levels:
                 if trend:
                     bad = _first_problem(lambda d=settings: resolve_drivers(model, d, option="over"))
                     if bad:
@@ -299,12 +309,25 @@ def plan_check(text: str, file: str, sources: Sequence[T.LoadedTargets] | None =
             pt = _planned(t, src, i, name, indices[0], model, loaded)
             if isinstance(t, T.TrendTarget):
                 pt = dataclasses.replace(pt, runs=tuple(indices), at=tuple(v for _, v in _trend_values(t, loaded)))
+            if isinstance(t, T.ClassifyTarget):
+                pt = _classify_planned(pt, indices, model, loaded)
             planned.append(pt)
         except SpecError as exc:  # a reference that cannot be used
             problems += [(exc.file, p) for p in exc.problems]
     if problems:
         raise SpecError(problems[0][0], [p for _, p in problems])
     return CheckPlan(file, text, requests, planned, list(dict.fromkeys(s.file for s in sources)))
+
+
+def _classify_planned(pt: PlannedTarget, runs: list[int], model: Model, loaded: LoadedSpec) -> PlannedTarget:
+    """A classify target with what `classify` would read: its loop, the crank sides, the levels."""
+    crank = crank_sides(loaded.spec, model)
+    defs, _, _ = loop_definitions(loaded.spec, model, crank)
+    levels = declared_levels(model)
+    return dataclasses.replace(pt, runs=tuple(runs), at=tuple(label for label, _, _ in levels),
+                               loop_def=next(d for d in defs if d.name == pt.target.classify), crank=tuple(crank),
+                               reference=next(k for k, (_, _, ref) in enumerate(levels) if ref),
+                               points=tuple(model.point_names))
 
 
 def _trend_values(t: T.TrendTarget, loaded: LoadedSpec) -> list[tuple[str, str]]:
@@ -412,6 +435,8 @@ def _planned(t, src: T.LoadedTargets, i: int, name: str, run: int, model: Model,
     if isinstance(t, T.LoopTarget):
         angle = tuple(getattr(loaded.spec.loops[t.loop], t.angle))
         return PlannedTarget(**common, wanted=wanted_text(t), unit="deg", angle=angle)
+    if isinstance(t, T.ClassifyTarget):
+        return PlannedTarget(**common, wanted=wanted_text(t))
     ref = _reference(t.path, src, i, scale)
     return PlannedTarget(**common, wanted=wanted_text(t, unit), unit=unit, reference=ref,
                          reference_file=None if t.path.samples is not None else str(_reference_path(t.path, src)))
@@ -465,6 +490,8 @@ def default_name(t) -> str:
         return f"{t.loop}.{t.angle}" + _at(t)
     if isinstance(t, T.TrendTarget):
         return f"{t.metric} {t.direction} over {t.driver}" + _at(t)
+    if isinstance(t, T.ClassifyTarget):
+        return f"{t.classify} class" + _at(t)
     src = FsPath(t.path.reference).name if t.path.reference else "samples"
     return f"path of {t.path.point} vs {src}" + _at(t)
 
@@ -488,6 +515,8 @@ def wanted_text(t, unit: str = "") -> str:
         over = t.over[t.driver]
         values = over if isinstance(over, str) else ", ".join(v if isinstance(v, str) else _num(v) for v in over)
         return f"{'rises' if t.direction == 'increasing' else 'falls'} at every step of {t.driver} = {values}"
+    if isinstance(t, T.ClassifyTarget):
+        return " / ".join(t.wanted().values())
     return f"distance <= {_num(t.tolerance)}{u}"
 
 
@@ -670,6 +699,33 @@ def _eval_trend(pt: PlannedTarget, runs: Sequence[RunData], cache: dict) -> Eval
                       extra={"values": values, "at": list(pt.at)})
 
 
+def _eval_classify(pt: PlannedTarget, runs: Sequence[RunData], cache: dict) -> Evaluation:
+    """The loop's entry as `classify` makes it, from each level's run (its last crank period); got:
+    the asked-for fields in order, `type`, `label`, `transmission` and `linearity_index` beside."""
+    t: T.ClassifyTarget = pt.target
+    stopped = next((s for s in map(_stopped, runs) if s), None)
+    if stopped:
+        return _unanswered(stopped)
+    try:
+        cycles = []
+        for run, label in zip(runs, pt.at, strict=True):
+            w = _window_samples(run)
+            cycles.append((label, {p: run.fetch(f"points/{p}/position")[w] for p in pt.points}))
+        entry = loop_entry(pt.loop_def, cycles, pt.reference, pt.crank, eps_fraction=AC.DEFAULT_EPS_FRACTION,
+                           linear_threshold=LINEAR_THRESHOLD, rate_floor=RATE_FLOOR)
+    except (ValueError, KeyError) as exc:
+        return _unanswered(f"the loop cannot be classified: {exc}")
+    tr = entry.get("transmission") or {}
+    found = {"type": entry["type"], "label": entry["label"],
+             "transmission": None if not tr else "linear" if tr["linear"] else "non-linear"}
+    wanted = t.wanted()
+    off = [k for k, v in wanted.items() if found[k] != v]
+    r = PENALTY if off else 0.0
+    note = "; ".join(f"{k} {found[k]}, not {wanted[k]}" for k in off)
+    return Evaluation("", "", "", "", " / ".join(str(found[k]) for k in wanted), None, False, r, (r,), note=note,
+                      extra={**found, "linearity_index": tr.get("linearity_index")})
+
+
 def residual_count(pt: PlannedTarget) -> int:
     """How many residual components a target gives when it can be evaluated (fit's least squares
     needs a vector of one length): 2 for a loop range, 2 per reference sample for a path, else 1."""
@@ -682,6 +738,7 @@ def residual_count(pt: PlannedTarget) -> int:
 
 _EVALUATORS: dict[str, Callable[[PlannedTarget, RunData, dict], Evaluation]] = {
     "metric": _eval_metric, "status": _eval_status, "loop": _eval_loop, "path": _eval_path, "trend": _eval_trend,
+    "classify": _eval_classify,
 }
 
 

@@ -33,9 +33,12 @@ from horseleg_cli.model.graph import crank_sides, cycle_basis, joint_graph, loop
 from horseleg_cli.simulation.run import RunOptions, RunRequest, execute, resolve_drivers
 from horseleg_cli.spec.load import Override, parse_spec
 
-__all__ = ["BASE_LEVEL", "classify_bare_fourbar", "classify_mechanism", "cycle_basis", "joint_graph"]
+__all__ = ["BASE_LEVEL", "classify_bare_fourbar", "classify_mechanism", "cycle_basis", "declared_levels",
+           "joint_graph"]
 
 BASE_LEVEL = "base"
+LINEAR_THRESHOLD = 0.02  # linear when the fit residual is at most this fraction of the output's range
+RATE_FLOOR = 0.01  # the transmission's sign is judged where |alpha rate| > this fraction of its largest
 
 
 # ------------------------------------------------------------------------------------ levels, period
@@ -90,6 +93,13 @@ def _levels(model: Model, levels: Mapping[str, Sequence[str]] | None) -> list[_L
     return out
 
 
+def declared_levels(model: Model) -> list[tuple[str, tuple[tuple[str, str], ...], bool]]:
+    """The levels `classify` simulates by default (every declared level of every distance driver
+    that declares levels, all combinations; one `base` level without any): (label, driver
+    settings, whether it is the reference level), in order."""
+    return [(lv.label, lv.settings, lv.reference) for lv in _levels(model, None)]
+
+
 def _period(model: Model, held: set[str]) -> tuple[float | None, str]:
     """One cycle: the first rotational driver's 2π/|rate| (2π/ω for a harmonic rocker, a periodic
     table's period); else a driver with a harmonic or periodic motion that is not held at a level."""
@@ -123,7 +133,7 @@ def _jsonable(x: Any) -> Any:
 
 def classify_mechanism(text: str, file: str, *, levels: Mapping[str, Sequence[str]] | None = None,
                        dt: float | None = None, eps_fraction: float = C.DEFAULT_EPS_FRACTION,
-                       linear_threshold: float = 0.02, rate_floor: float = 0.01,
+                       linear_threshold: float = LINEAR_THRESHOLD, rate_floor: float = RATE_FLOOR,
                        overrides: Sequence[Override] = ()) -> dict[str, Any]:
     """Classify every loop of a mechanism; the ``classify --json`` dict (docs/json-output.md), JSON-ready.
 

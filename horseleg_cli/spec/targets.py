@@ -2,7 +2,7 @@
 (minimise the weighted residuals), written in a targets file (`schema_version: 1`) or inline in a
 mechanism file under `expect:`.
 
-A target is one of five kinds, told apart by the key it carries:
+A target is one of six kinds, told apart by the key it carries:
 
 * ``metric``: a gait or driver metric as `summary --json` prints it (SI units), e.g. ``stride_length``
   or ``drivers.crank.effort_peak``; with ``value`` and ``tolerance`` (absolute, or "N%" of |value|),
@@ -13,6 +13,8 @@ A target is one of five kinds, told apart by the key it carries:
   reports it) with a ``tolerance`` in degrees;
 * ``path``: a point's path against a reference (an export CSV, a results file, or inline samples),
   the largest distance in the mechanism file's length unit, matched in time;
+* ``classify``: a declared loop's type, label and transmission as `classify` reports them, over
+  one run per declared level (the levels `classify` simulates);
 * ``trend``: a metric that rises (or falls) at every step of one driver's values ``over`` several
   runs (a list of levels and numbers, or ``A:B:N``, N values from A to B), e.g. a depth that grows
   with L3.
@@ -53,7 +55,7 @@ from horseleg_cli.spec.source import Path, SourceMap, YamlProblem, load_yaml
 from horseleg_cli.spec.types import Finite, NonNegative, Positive, SchemaVersion
 
 SCHEMA_VERSION = 1
-KINDS = ("metric", "status", "loop", "path", "trend")
+KINDS = ("metric", "status", "loop", "path", "trend", "classify")
 TAG_PREFIX = "target:"  # the union tags below; spec.load drops them from error locations
 # What a run can end with: `ok`, the core's numerical stops, `interrupted`, and `error` (a run that
 # could not start, e.g. an override that makes the file invalid or unassemblable).
@@ -268,6 +270,31 @@ class PathTarget(_Target):
     tolerance: Positive = Field(description="largest allowed distance, in the mechanism file's length unit")
 
 
+class ClassifyTarget(_Target):
+    """A declared loop's class as `classify` reports it: its `type` (the Grashof class of a
+    crank-driven four-bar, its Muller code otherwise, `foot` for a rigid triangle, `5R`, ...), its
+    `label` (biological where the transmission is linear) and its `transmission` (linear at every
+    level, or not); at least one of them. Its runs are the ones `classify` makes: every declared
+    level of the distance drivers that declare levels, each held."""
+
+    classify: Word = Field(description="a loop the mechanism declares under loops:")
+    type: Word | None = Field(None, description="crank-rocker, 2Plsls, 5R, foot, ... as classify prints it")
+    label: Literal["biological", "engineering"] | None = None
+    transmission: Literal["linear", "non-linear"] | None = None
+
+    @model_validator(mode="after")
+    def _something(self) -> ClassifyTarget:
+        if self.type is None and self.label is None and self.transmission is None:
+            raise _problem("give the loop's type, label or transmission (any of them)")
+        if self.drivers:
+            raise _problem("a classify target runs at every declared level, as classify does: it takes no drivers")
+        return self
+
+    def wanted(self) -> dict[str, str]:
+        return {k: v for k, v in (("type", self.type), ("label", self.label), ("transmission", self.transmission))
+                if v is not None}
+
+
 def _over_range(text: str) -> tuple[str, str, int] | None:
     """'A:B:N' -> (A, B, N): N values from A to B (levels or numbers), ends included; else None."""
     parts = [p.strip() for p in text.split(":")]
@@ -358,7 +385,8 @@ def _kind(value: Any) -> str | None:
     if isinstance(value, dict):
         found = [k for k in KINDS if k in value]
         return TAG_PREFIX + found[0] if len(found) == 1 else None
-    for k, cls in zip(KINDS, (MetricTarget, StatusTarget, LoopTarget, PathTarget, TrendTarget), strict=True):
+    for k, cls in zip(KINDS, (MetricTarget, StatusTarget, LoopTarget, PathTarget, TrendTarget, ClassifyTarget),
+                      strict=True):
         if isinstance(value, cls):
             return TAG_PREFIX + k
     return None
@@ -369,11 +397,12 @@ Target = Annotated[
     | Annotated[StatusTarget, Tag(TAG_PREFIX + "status")]
     | Annotated[LoopTarget, Tag(TAG_PREFIX + "loop")]
     | Annotated[PathTarget, Tag(TAG_PREFIX + "path")]
-    | Annotated[TrendTarget, Tag(TAG_PREFIX + "trend")],
+    | Annotated[TrendTarget, Tag(TAG_PREFIX + "trend")]
+    | Annotated[ClassifyTarget, Tag(TAG_PREFIX + "classify")],
     Discriminator(
         _kind,
         custom_error_type="target_kind",
-        custom_error_message="a target is a mapping with exactly one of the keys metric, status, loop, path, trend",
+        custom_error_message="a target is a mapping with exactly one of the keys " + ", ".join(KINDS),
     ),
 ]
 
@@ -631,6 +660,10 @@ def check_target_names(expect: Expectations, mechanism) -> list[tuple[Path, str]
                                  f"(add `{t.angle}: [P, Q]` or `[P, Q, R]` to it under loops:)"))
         if isinstance(t, TrendTarget):
             problems += _over_problems(t, drivers, base)
+        if isinstance(t, ClassifyTarget) and t.classify not in loops:
+            listed = ", ".join(loops) or "none declared"
+            problems.append(((*base, "classify"),
+                             f"no loop named '{t.classify}'{suggest(t.classify, loops)}; loops: {listed}"))
         if isinstance(t, PathTarget) and t.path.point not in points:
             problems.append(((*base, "path", "point"),
                              f"no point named '{t.path.point}'{suggest(t.path.point, points)}"))
