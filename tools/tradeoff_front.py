@@ -1,94 +1,82 @@
-"""The trade-off between the paper's Table 2 and its gait figures, as a front of `horseleg fit` runs
-with different weights (docs/reproduction.md shows the plot).
+"""Run the trade-off front of docs/fitting.md ("A trade-off front") and keep its result for
+docs/reproduction.md: the recipe below, a cache of what it returned, and a figure of it.
 
     .venv/bin/python tools/tradeoff_front.py            # refit every weight (~10 min on two cores), then plot
     .venv/bin/python tools/tradeoff_front.py --plot     # plot from the cache, docs/figures/reproduction/front/
 
-Each point of the front is `horseleg fit mechanisms/horse_leg.yaml` with the Table-2-faithful
-model's own targets file, every Table 2 target's weight set to one value w (the gait targets keep
-theirs), started from the shipped file, its lower-leg stage searched by differential evolution
-around that start (LOWER_SEARCH; seed 0, `--jobs 2`). Each fitted file is then scored, like both shipped models,
-by `horseleg check --targets` with the same targets (their parameters dropped, so the leg-shaped
-model, whose fields differ but whose five loops and metrics have the same names, is scored alike):
-
-- x: the worst Table 2 range end, degrees off the paper (the 18 rows of the targets file);
-- y: the gait residual, the root mean square of the depth and duty-factor residuals at the three
-  L3 levels, each in units of its tolerance (10 % of a depth, 0.03 of a duty factor): 1 is "at the
-  tolerance".
-
-A geometry that gave both would sit near the origin; none does. Differential evolution with a small
-budget does not find each weight's best design (a smaller weight can end with a worse gait), so
-the plot joins only the points no other point beats on both axes.
+The recipe between the markers is docs/fitting.md's, character for character after its import line
+(tests/test_reproduction_report.py compares them): the fits through `hl.fit`, each fitted file scored
+by `hl.check`, the scores plain arithmetic on check's residuals. Differential evolution with a small
+budget does not find each weight's best design (a smaller weight can end with a worse gait), so the
+plot joins only the points no other point beats on both axes.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
-import subprocess
 import sys
-import tempfile
+import time
 from pathlib import Path
 
-import yaml
+import horseleg_cli as hl
 
 ROOT = Path(__file__).resolve().parent.parent
-HORSELEG = Path(sys.executable).with_name("horseleg")
-TARGETS = ROOT / "mechanisms" / "targets" / "horse_leg.targets.yaml"
 CACHE = ROOT / "docs" / "figures" / "reproduction" / "front" / "tradeoff_front.json"
 FIGURE = ROOT / "docs" / "figures" / "reproduction" / "front" / "tradeoff_front.png"
-WEIGHTS = (0.0, 0.05, 0.25, 1.0, 4.0, 16.0)  # the shipped file's Table 2 weight is 4
-MODELS = {"horse_leg.yaml (shipped, Table 2 first)": "mechanisms/horse_leg.yaml",
-          "horse_leg_gait.yaml (shipped, leg-shaped)": "mechanisms/horse_leg_gait.yaml"}
-GAIT = ("depth@", "duty@")
+os.chdir(ROOT)  # the recipe's paths are the repository's, as in docs/fitting.md
+
+# --- recipe (docs/fitting.md, after its import line) ---
+START = "mechanisms/horse_leg.yaml"
+TARGETS = hl.load_targets("mechanisms/targets/horse_leg.targets.yaml")
+SCORING = TARGETS.targets_only()  # the same targets, checkable on any model with the five loops
+GAIT = [t["name"] for t in TARGETS.targets if t.get("metric") in ("depth_below_pivot", "duty_factor")]
 # the lower leg searched by differential evolution around the shipped design (a local polish alone
-# stalls there: the design sits next to the edge where the tibia's parallelogram stops assembling)
+# stalls there: the design sits next to the edge where the tibia's parallelogram stops turning)
 LOWER_SEARCH = {"method": "global", "around": 0.03, "popsize": 8, "maxiter": 10, "polish_iterations": 10}
 
 
-def horseleg(*args: str, ok=(0,)) -> str:
-    res = subprocess.run([str(HORSELEG), *args], capture_output=True, text=True, cwd=ROOT)
-    if res.returncode not in ok:
-        raise SystemExit(f"horseleg {' '.join(args)} failed ({res.returncode}):\n{res.stderr}")
-    return res.stdout
+def weighted(w):
+    """The fit's targets with every Table 2 target at weight w, the lower stage searched globally."""
+    stages = [dict(st, **LOWER_SEARCH) if st["name"] == "lower" else st for st in TARGETS.data["stages"]]
+    return TARGETS.map_targets(lambda t: {**t, "weight": w} if "loop" in t else t).replace(stages=stages)
 
 
-def score(mechanism: Path, scoring: Path, tolerance: dict[str, float]) -> dict:
-    """The two axes of the front for one file, from `horseleg check --json`; `tolerance`: each
-    Table 2 target's, by name (a loop target's r is its error over its tolerance)."""
-    rows = json.loads(horseleg("check", str(mechanism), "--targets", str(scoring), "--json", ok=(0, 9)))["targets"]
-    table2 = [abs(t["r"]) * tolerance[t["name"]] for t in rows if t["kind"] == "loop"]
-    gait = [t["r"] for t in rows if t["name"].startswith(GAIT)]
-    findings = [t for t in rows if t["kind"] == "metric" and not t["name"].startswith(GAIT)]
-    return {"table2_worst_deg": max(table2), "gait_rms": math.sqrt(sum(r * r for r in gait) / len(gait)),
-            "findings_held": sum(t["pass"] for t in findings), "findings": len(findings),
-            "depths": [t["got"] for t in rows if t["name"].startswith("depth@")],
-            "duty_factors": [t["got"] for t in rows if t["name"].startswith("duty@")]}
+def score(mechanism):
+    """The front's two axes from check's residuals, in tolerances (1 is at the tolerance): the worst
+    Table 2 range end, and the root mean square of the depth and duty-factor residuals."""
+    rows = hl.check(mechanism, SCORING)["targets"]
+    table2 = [abs(r["r"]) for r in rows if r["kind"] == "loop"]
+    gait = [r for r in rows if r["name"] in GAIT]
+    findings = [r for r in rows if r["kind"] == "metric" and r["name"] not in GAIT]
+    return {"table2_worst": max(table2), "gait_rms": (sum(r["r"] ** 2 for r in gait) / len(gait)) ** 0.5,
+            "findings_held": sum(r["pass"] for r in findings), "findings": len(findings),
+            "depths": [r["got"] for r in gait if r["name"].startswith("depth")],
+            "duty_factors": [r["got"] for r in gait if r["name"].startswith("duty")]}
 
 
-def run(tmp: Path) -> dict:
-    spec = yaml.safe_load(TARGETS.read_text())
-    scoring = tmp / "scoring.targets.yaml"
-    scoring.write_text(yaml.safe_dump({"schema_version": 1, "run": spec["run"], "targets": spec["targets"]},
-                                      sort_keys=False))
-    tolerance = {t["name"]: float(t["tolerance"]) for t in spec["targets"] if "loop" in t}
-    out = {"weights": {}, "models": {}}
-    for label, path in MODELS.items():
-        out["models"][label] = score(ROOT / path, scoring, tolerance)
-    for w in WEIGHTS:
-        stages = [dict(st, **LOWER_SEARCH) if st["name"] == "lower" else st for st in spec["stages"]]
-        weighted = dict(spec, stages=stages,
-                        targets=[dict(t, weight=w) if "loop" in t else t for t in spec["targets"]])
-        targets = tmp / f"w{w}.targets.yaml"
-        targets.write_text(yaml.safe_dump(weighted, sort_keys=False))
-        fitted = tmp / f"w{w}.yaml"
-        horseleg("fit", "mechanisms/horse_leg.yaml", "--targets", str(targets), "-o", str(fitted), "--jobs", "2",
-                 "--json", ok=(0, 9))
-        out["weights"][str(w)] = score(fitted, scoring, tolerance)
-        print(f"Table 2 weight {w:g}: {out['weights'][str(w)]}", flush=True)
-    return out
+def front(weights=(0.0, 0.05, 0.25, 1.0, 4.0, 16.0), jobs=2):
+    """One fit per Table 2 weight, each scored; both shipped models scored alike."""
+    fits = {w: score(hl.fit(START, weighted(w), seed=0, jobs=jobs).mechanism) for w in weights}
+    models = {m: score(m) for m in ("mechanisms/horse_leg.yaml", "mechanisms/horse_leg_gait.yaml")}
+    return fits, models
+# --- end of recipe ---
+
+
+LABELS = {"mechanisms/horse_leg.yaml": "horse_leg.yaml (shipped, Table 2 first)",
+          "mechanisms/horse_leg_gait.yaml": "horse_leg_gait.yaml (shipped, leg-shaped)"}
+
+
+def run() -> dict:
+    load = os.getloadavg()[0]
+    start = time.perf_counter()
+    fits, models = front()
+    minutes = (time.perf_counter() - start) / 60
+    duration = (f"{minutes:.0f} minutes on the 2 cores of the development machine, load {load:.1f} at the "
+                f"start and {os.getloadavg()[0]:.1f} at the end")
+    return {"duration": duration, "weights": {str(w): s for w, s in fits.items()},
+            "models": {LABELS[m]: s for m, s in models.items()}}
 
 
 def plot(data: dict, path: Path) -> None:
@@ -99,13 +87,13 @@ def plot(data: dict, path: Path) -> None:
 
     fig, ax = plt.subplots(figsize=(6.4, 4.6), layout="constrained")
     ws = sorted(data["weights"], key=float)
-    xs = [data["weights"][w]["table2_worst_deg"] for w in ws]
+    xs = [data["weights"][w]["table2_worst"] for w in ws]
     ys = [data["weights"][w]["gait_rms"] for w in ws]
-    ax.plot(xs, ys, "o", color="tab:blue", label="horseleg fit of horse_leg.yaml, Table 2 weight w")
+    ax.plot(xs, ys, "o", color="tab:blue", label="hl.fit of horse_leg.yaml, Table 2 weight w")
     shipped = next(iter(data["models"].values()))  # the Table-2 model: the same topology as the fits
-    pts = sorted({(x, y) for x, y in zip(xs, ys, strict=True)} | {(shipped["table2_worst_deg"], shipped["gait_rms"])})
-    front = [pt for pt in pts if not any(q[0] <= pt[0] and q[1] <= pt[1] and q != pt for q in pts)]
-    ax.plot(*zip(*front, strict=True), "-", color="tab:blue", lw=1, alpha=0.6,
+    pts = sorted({(x, y) for x, y in zip(xs, ys, strict=True)} | {(shipped["table2_worst"], shipped["gait_rms"])})
+    front_pts = [pt for pt in pts if not any(q[0] <= pt[0] and q[1] <= pt[1] and q != pt for q in pts)]
+    ax.plot(*zip(*front_pts, strict=True), "-", color="tab:blue", lw=1, alpha=0.6,
             label="the front: no point better in both")
     groups: dict[tuple[float, float], list[str]] = {}  # fits that ended at the same design share a label
     for w, x, y in zip(ws, xs, ys, strict=True):
@@ -115,17 +103,17 @@ def plot(data: dict, path: Path) -> None:
         ax.annotate(f"w = {', '.join(f'{float(w):g}' for w in group)} ({held['findings_held']}/{held['findings']} "
                     "findings)", (x, y), textcoords="offset points", xytext=(6, 6 if i % 2 else -12), fontsize=8)
     for (label, m), marker, colour in zip(data["models"].items(), ("s", "D"), ("black", "tab:red"), strict=True):
-        ax.plot([m["table2_worst_deg"]], [m["gait_rms"]], marker, color=colour, ms=8, linestyle="none",
+        ax.plot([m["table2_worst"]], [m["gait_rms"]], marker, color=colour, ms=8, linestyle="none",
                 label=f"{label}: {m['findings_held']}/{m['findings']} findings")
-    ax.axvline(5.0, color="0.6", lw=0.8, ls="--")
+    ax.axvline(1.0, color="0.6", lw=0.8, ls="--")
     ax.axhline(1.0, color="0.6", lw=0.8, ls="--")
     ax.set_xscale("log")
-    ax.set_xlim(1.0, 400.0)
+    ax.set_xlim(0.2, 80.0)
     ax.set_ylim(0.0, None)
-    ax.text(5.0, 0.1, " Table 2 tolerance (5 deg)", fontsize=7, color="0.4", va="bottom")
-    ax.text(1.05, 1.0, "gait at its tolerance", fontsize=7, color="0.4", va="bottom")
-    ax.set_xlabel("worst Table 2 range end off the paper [deg]")
-    ax.set_ylabel("gait residual: RMS of depth and duty-factor errors [tolerances]")
+    ax.text(1.0, 0.1, " Table 2 at its tolerance (5°)", fontsize=7, color="0.4", va="bottom")
+    ax.text(0.21, 1.0, "gait at its tolerance", fontsize=7, color="0.4", va="bottom")
+    ax.set_xlabel("worst Table 2 range end off the paper [tolerances of 5°]")
+    ax.set_ylabel("gait: RMS of the depth and duty-factor residuals [tolerances]")
     ax.set_title("Table 2 against the gait figures: no geometry gives both")
     ax.legend(fontsize=7, loc="upper left")
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -135,50 +123,16 @@ def plot(data: dict, path: Path) -> None:
     tmp.replace(path)
 
 
-def report_section(out_dir: Path) -> list[str]:
-    """docs/reproduction.md's section on the trade-off, from the cached front (links relative to
-    `out_dir`); nothing if the front has not been made."""
-    if not CACHE.exists():
-        return []
-    data = json.loads(CACHE.read_text())
-    rel = Path(os.path.relpath(FIGURE, out_dir)).as_posix()
-    lines = ["## The trade-off: Table 2 against the gait figures", "",
-             "No geometry of either topology gives Table 2 and the paper's depths and duty factors together. "
-             "The front below is `horseleg fit` of `horse_leg.yaml` with its own targets file, every Table 2 "
-             "target weighted w (the gait targets keep weight 1), the lower leg searched by differential "
-             "evolution around the shipped design; every point, and both shipped models, scored by `horseleg "
-             "check` with the same targets (`tools/tradeoff_front.py`, about 10 minutes; this report reads its "
-             "cached result). x: the worst Table 2 range end off the paper; y: the root mean square of the six "
-             "depth and duty-factor residuals, in tolerances (1 = at the tolerance).", "",
-             f"![Table 2 against the gait figures]({rel})", "",
-             "| fit or model | worst Table 2 end (deg) | gait RMS (tolerances) | depths min / avg / max (m) "
-             "| duty factors min / avg / max | findings held |", "|---|---|---|---|---|---|"]
-
-    def row(name: str, r: dict) -> str:
-        return (f"| {name} | {r['table2_worst_deg']:.1f} | {r['gait_rms']:.2f} | "
-                + " / ".join(f"{x:.3f}" for x in r["depths"]) + " | "
-                + " / ".join(f"{x:.3f}" for x in r["duty_factors"]) + f" | {r['findings_held']} of {r['findings']} |")
-
-    lines += [row(f"fit, Table 2 weight w = {float(w):g}", r)
-              for w, r in sorted(data["weights"].items(), key=lambda kv: float(kv[0]))]
-    lines += [row(name, r) for name, r in data["models"].items()]
-    lines += ["", "The paper: depths 0.073 / 0.1924 / 0.281 m, duty factors 0.1782 / 0.227 / 0.3267, five findings.",
-              ""]
-    return lines
-
-
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--plot", action="store_true", help="only plot, from the cached JSON")
     args = ap.parse_args(argv)
     if not args.plot:
-        with tempfile.TemporaryDirectory() as tmp:
-            data = run(Path(tmp))
+        data = run()
         CACHE.parent.mkdir(parents=True, exist_ok=True)
         CACHE.write_text(json.dumps(data, indent=1) + "\n")
-    data = json.loads(CACHE.read_text())
-    plot(data, FIGURE)
-    print(f"wrote {FIGURE.relative_to(ROOT)}")
+    plot(json.loads(CACHE.read_text()), FIGURE)
+    print(f"wrote {FIGURE.relative_to(ROOT)}", file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -161,7 +161,7 @@ class PlannedTarget:
     name: str
     kind: str
     target: Any  # a spec.targets target
-    run: int  # index into CheckPlan.requests (a trend's first run)
+    run: int  # index into CheckPlan.requests (a trend's or classify target's first run)
     location: str
     wanted: str
     unit: str = ""
@@ -180,7 +180,7 @@ class PlannedTarget:
 
     @property
     def run_indices(self) -> tuple[int, ...]:
-        """Every run the target reads (one, or a trend's)."""
+        """Every run the target reads: its one, or a trend's or classify target's, in order."""
         return self.runs or (self.run,)
 
 
@@ -523,8 +523,9 @@ def wanted_text(t, unit: str = "") -> str:
 # -------------------------------------------------------------------------------- evaluation
 def evaluate_target(pt: PlannedTarget, run: RunData | Sequence[RunData], file: str = "", run_label: str = "",
                     cache: dict | None = None) -> Evaluation:
-    """One target on its run's data (a trend: its runs', in order). `cache` (a dict shared over one
-    evaluation pass) keeps the metrics of a run computed once for all the targets reading it."""
+    """One target on its run's data (a trend or classify target: its runs', in order). `cache` (a
+    dict shared over one evaluation pass) keeps the metrics of a run computed once for all the
+    targets reading it."""
     t0 = _time.perf_counter()
     cache = {} if cache is None else cache
     ev = _EVALUATORS[pt.kind](pt, run, cache)
