@@ -45,7 +45,8 @@ def test_check_rows_show_wanted_got_margin_and_pass_per_model():
     assert lines[0] == "| target | wanted | `good` | `bad` |"
     assert lines[2] == "| duty@min | 0.1782 +/- 0.03 | 0.18 (+0.0282) · yes | 0.07 (-0.0782) · **no** |"
     assert lines[3] == "| three_bar.beta@min | w | 93.8–124.2 (+4.8) · yes | 141.3–167.5 (-42.5) · **no** |"
-    assert lines[4] == "| depth grows with L3 | w | 0.1, 0.11, 0.125 (+0.01) · yes | 0.107, 0.104, 0.1 (-0.004) · **no** |"
+    assert lines[4] == ("| depth grows with L3 | w | 0.1, 0.11, 0.125 (+0.01) · yes "
+                        "| 0.107, 0.104, 0.1 (-0.004) · **no** |")
 
 
 def test_a_target_one_model_lacks_shows_a_dash_and_titles_label_the_rule():
@@ -86,7 +87,8 @@ def test_rule_variants_set_every_metric_targets_stance_and_the_grid_names_each_r
     t = hl.loads_targets("""schema_version: 1
 targets:
   - {name: duty@min, metric: duty_factor, drivers: {L3: min}, value: 0.1782, tolerance: 0.03}
-  - {name: duty@max, metric: duty_factor, drivers: {L3: max}, value: 0.3267, tolerance: 0.03, gait: {stance_direction: +x}}
+  - {name: duty@max, metric: duty_factor, drivers: {L3: max}, value: 0.3267, tolerance: 0.03,
+     gait: {stance_direction: +x}}
   - {name: beta, loop: three_bar, angle: output, range: [94, 124], tolerance: 5}
   - {name: up, trend: depth_below_pivot, over: {L3: [min, max]}}
 """)
