@@ -266,7 +266,10 @@ def collect(mech_file: str, tmp: Path, figdir: Path) -> dict:
     if own is None or own not in GRID:
         raise SystemExit(f"{mech_file}: the report compares stance rules given as a percentage of the step "
                          f"height on its grid ({GRID[0]:g} % to {GRID[-1]:g} %); the file's is {runs.rule.describe()}")
+    first = runs[0]
+    settings = f"{first.analysis}, dt {first.attrs['dt']:g} s, t_end {first.attrs['t_end']:g} s"
     return {"mech": mech, "file": mech_file, "sweep": sweep, "metrics": metrics, "curves": curves, "own_rule": own,
+            "settings": settings,
             "rule": runs.rule.describe(), "levels": mech.levels["L3"], "figdir": figdir}
 
 
@@ -328,7 +331,8 @@ def front_section(cache: Path, figure: Path, doc_dir: Path) -> list[str]:
         return []
     data = json.loads(cache.read_text())
     lines = ["## The trade-off: Table 2 against the gait figures", "",
-             "No geometry of either topology gives Table 2 and the paper's depths and duty factors together. "
+             "No fit on this front, and neither shipped model, gives Table 2 and the paper's depths and duty "
+             "factors together. "
              "The front is the recipe of [fitting.md](fitting.md#a-trade-off-front-table-2-against-the-gait): "
              "`hl.fit` of `horse_leg.yaml` with its own targets file, every Table 2 target weighted w (the "
              "gait targets keep weight 1), the lower leg searched by differential evolution around the shipped "
@@ -336,7 +340,9 @@ def front_section(cache: Path, figure: Path, doc_dir: Path) -> list[str]:
              "targets file's settings (dt 10 ms) and the files' own stance rule "
              f"(`tools/tradeoff_front.py`, {data.get('duration', 'about 10 minutes')}; this report reads its "
              "cached result). x: the worst Table 2 residual, y: the root mean square of the six depth and "
-             "duty-factor residuals, both in tolerances (1 = at the tolerance the targets file gives each).", "",
+             "duty-factor residuals, both in tolerances (1 = at the tolerance the targets file gives each). "
+             "The duty factors here are under the files' own stance rule: a looser rule moves them (above), "
+             "not the depths.", "",
              f"![Table 2 against the gait figures]({rel(figure, doc_dir)})", "",
              "| fit or model | worst Table 2 residual | gait RMS | depths min / avg / max (m) "
              "| duty factors min / avg / max | findings held |", "|---|---|---|---|---|---|"]
@@ -383,9 +389,10 @@ def build(data: dict[str, dict], checks: dict, *, now: str, version: str, doc_di
         "(Table 2's loop classes, the trends over L3 and the readings of the paper's speed; never fitted). "
         "Every row below is what "
         "`hl.check` reports for one target: what it wants, what the model gives with its margin (negative: "
-        "outside), and whether it holds. The checks run at each mechanism file's own settings (the paper's "
-        "Table 1: dt 1 ms, t from 0 to 4 s, inverse dynamics; the targets files' coarser `run` block is "
-        "dropped); metrics are taken over the last crank period, T = π s.",
+        "outside), and whether it holds. The sweeps and checks run at each mechanism file's own settings "
+        "(its `analysis` block: " + "; ".join(f"`{m}` {data[m]['settings']}" for m in models) + "; the targets "
+        "files' coarser `run` block is dropped); metrics are taken over the last crank period, T = "
+        + ", ".join(sorted({f"{data[m]['metrics'][lv]['period']:.4g} s" for m in models for lv in LEVELS})) + ".",
         "",
         "```python",
         "import horseleg_cli as hl",

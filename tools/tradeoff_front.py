@@ -1,7 +1,7 @@
 """Run the trade-off front of docs/fitting.md ("A trade-off front") and keep its result for
 docs/reproduction.md: the recipe below, a cache of what it returned, and a figure of it.
 
-    .venv/bin/python tools/tradeoff_front.py            # refit every weight (~10 min on two cores), then plot
+    .venv/bin/python tools/tradeoff_front.py            # refit every weight (the cache says how long), then plot
     .venv/bin/python tools/tradeoff_front.py --plot     # plot from the cache, docs/figures/reproduction/front/
 
 The recipe between the markers is docs/fitting.md's, character for character after its import line
@@ -109,10 +109,12 @@ def plot(data: dict, path: Path) -> None:
     ax.axhline(1.0, color="0.6", lw=0.8, ls="--")
     ax.set_xscale("log")
     ax.set_xlim(0.2, 80.0)
+    ticks = [0.2, 0.5, 1, 2, 5, 10, 20, 50]
+    ax.set_xticks(ticks, labels=[f"{t:g}" for t in ticks])
     ax.set_ylim(0.0, None)
-    ax.text(1.0, 0.1, " Table 2 at its tolerance (5°)", fontsize=7, color="0.4", va="bottom")
+    ax.text(1.0, 0.1, " Table 2 at its tolerance", fontsize=7, color="0.4", va="bottom")
     ax.text(0.21, 1.0, "gait at its tolerance", fontsize=7, color="0.4", va="bottom")
-    ax.set_xlabel("worst Table 2 range end off the paper [tolerances of 5°]")
+    ax.set_xlabel("worst Table 2 range end off the paper [its tolerances]")
     ax.set_ylabel("gait: RMS of the depth and duty-factor residuals [tolerances]")
     ax.set_title("Table 2 against the gait figures: no geometry gives both")
     ax.legend(fontsize=7, loc="upper left")
