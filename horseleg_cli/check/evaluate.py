@@ -117,12 +117,15 @@ class Evaluation:
     extra: dict[str, Any] = field(default_factory=dict)
     error: bool = False  # the target could not be planned: its file is unreadable or invalid
     time: float = 0.0  # s of wall time attributed to it (its share of its run, plus its evaluation)
+    skipped: str = ""  # why it was not evaluated (the check was stopped before its run finished)
 
     @property
     def got_text(self) -> str:
         """What the run gave, as a report shows it (with its unit)."""
         if self.error:
             return "not checked"
+        if self.skipped:
+            return "not evaluated"
         if self.got is None:
             return "-"
         return number_text(self.got, 8) + (f" {self.unit}" if isinstance(self.got, float) and self.unit else "")
@@ -139,6 +142,8 @@ class Evaluation:
             out["note"] = self.note
         if self.error:
             out["error"] = True
+        if self.skipped:
+            out["skipped"] = self.skipped
         out.update(self.extra)
         return out
 
@@ -207,18 +212,26 @@ class CheckPlan:
         return [dataclasses.replace(r, index=start + i, overrides=(*overrides, *r.overrides))
                 for i, r in enumerate(self.requests)]
 
-    def evaluate(self, runs: Sequence[RunData]) -> list[Evaluation]:
-        """Every target on the runs of `requests` (in order): a pure function of the runs' data."""
+    def evaluate(self, runs: Sequence[RunData | None]) -> list[Evaluation]:
+        """Every target on the runs of `requests` (in order): a pure function of the runs' data. A
+        run given as None (a stopped check's run that did not finish) leaves its targets
+        unevaluated (`Evaluation.skipped`)."""
         if len(runs) != len(self.requests):
             raise ValueError(f"{len(self.requests)} runs planned, {len(runs)} given")
         cache: dict = {}
         return [evaluate_target(pt, [runs[k] for k in pt.runs] if pt.runs else runs[pt.run], self.file,
                                 self.requests[pt.run].label, cache)
+                if all(runs[k] is not None for k in pt.run_indices)
+                else _not_evaluated(pt, self.file, self.requests[pt.run].label)
                 for pt in self.targets]
 
 
 def _where(source: T.LoadedTargets, i: int, *path) -> str:
     return source.target_where(i, *path)
+
+
+class NoTargets(SpecError):
+    """A mechanism file checked on its own targets has no `expect:` block."""
 
 
 def plan_check(text: str, file: str, sources: Sequence[T.LoadedTargets] | None = None) -> CheckPlan:
@@ -231,7 +244,7 @@ def plan_check(text: str, file: str, sources: Sequence[T.LoadedTargets] | None =
     if sources is None:
         own = T.inline_targets(loaded)
         if own is None:
-            raise SpecError(file, [(file, "no targets: add an `expect:` block to the file, or give --targets")])
+            raise NoTargets(file, [(file, "no targets: add an `expect:` block to the file, or give --targets")])
         sources = [own]
     model = compile_model(loaded)
     try:
@@ -537,6 +550,14 @@ def evaluate_target(pt: PlannedTarget, run: RunData | Sequence[RunData], file: s
     return ev
 
 
+STOPPED = "the check was stopped before its run finished"
+
+
+def _not_evaluated(pt: PlannedTarget, file: str, run_label: str) -> Evaluation:
+    return Evaluation(file, pt.name, pt.kind, pt.wanted, None, None, False, math.nan, (), float(pt.target.weight),
+                      pt.unit, run_label, pt.location, note=f"not evaluated: {STOPPED}", skipped=STOPPED)
+
+
 def _unanswered(note: str, got: float | str | None = None) -> Evaluation:
     return Evaluation("", "", "", "", got, None, False, PENALTY, (PENALTY,), note=note)
 
@@ -555,7 +576,7 @@ def _metric_of(pt: PlannedTarget, run: RunData, cache: dict) -> tuple[float | No
     key = (id(run), pt.rule)
     if key not in cache:
         try:
-            cache[key] = run_metrics(run.attrs, run.fetch, run.has, pt.rule)
+            cache[key] = run_metrics(run.attrs, run.fetch, run.has, pt.rule, f"the run of {pt.location}")
         except (ValueError, KeyError) as exc:
             cache[key] = (None, f"the metrics cannot be taken: {exc}")
     metrics, note = cache[key]
@@ -641,21 +662,38 @@ def _eval_loop(pt: PlannedTarget, run: RunData, cache: dict) -> Evaluation:
                       extra={"range": [lo, hi]})
 
 
+PATH_NODES = 4  # samples around each reference instant that its point's position is interpolated from
+
+
 def path_offsets(pt: PlannedTarget, run: RunData) -> np.ndarray:
-    """(n, 2) offsets (file length unit) of the run's point, interpolated linearly at the reference's
-    times, from the reference at each of its samples. ValueError when the run does not cover them."""
+    """(n, 2) offsets (file length unit) of the run's point at the reference's instants from the
+    reference at each of its samples. ValueError when the run does not cover them.
+
+    An instant between two samples takes the point's position from the Hermite polynomial through
+    the positions, velocities and accelerations the run holds at the `PATH_NODES` samples around it
+    (`core.kinematics.hermite`, degree 11): a fitted design is judged by its motion, not by where
+    the run's samples fall. On a four-bar's coupler point at dt 0.02 s the error is at round-off
+    (6e-15 m on the Hoekens linkage, whose point is 5 m from the crank; linear interpolation is off
+    by 1.5 mm there). A run's last step is short when its duration is not a whole number of steps:
+    its second-to-last sample, too close to its last for a well-conditioned polynomial, is left out."""
+    from horseleg_cli.core.kinematics import hermite
+
     t_ref, xy_ref = pt.reference
+    point = pt.target.path.point
     time = run.fetch("time")
-    xy = run.fetch(f"points/{pt.target.path.point}/position")
     if len(time) < 2:
         raise ValueError("the run holds fewer than two samples")
     eps = 1e-9 * max(1.0, abs(float(time[-1])))
     if t_ref[0] < time[0] - eps or t_ref[-1] > time[-1] + eps:
         raise ValueError(f"the reference spans t = {t_ref[0]:.6g} .. {t_ref[-1]:.6g} s, the run "
                          f"{time[0]:.6g} .. {time[-1]:.6g} s")
-    x = np.interp(t_ref, time, xy[:, 0])
-    y = np.interp(t_ref, time, xy[:, 1])
-    return np.column_stack([x - xy_ref[:, 0], y - xy_ref[:, 1]]) / pt.length_scale
+    keep = slice(None)
+    if len(time) > PATH_NODES + 1 and time[-1] - time[-2] < 0.5 * (time[-2] - time[-3]):
+        keep = np.r_[0:len(time) - 2, len(time) - 1]
+    xy = hermite(time[keep], *(run.fetch(f"points/{point}/{what}")[keep] for what in ("position", "velocity",
+                                                                                    "acceleration")),
+                 np.clip(t_ref, time[0], time[-1]), nodes=PATH_NODES)
+    return (xy - xy_ref) / pt.length_scale
 
 
 def _eval_path(pt: PlannedTarget, run: RunData, cache: dict) -> Evaluation:
@@ -752,6 +790,7 @@ class FilePlan:
     plan: CheckPlan | None = None
     error: HorselegError | None = None
     known: list[tuple[str, str]] = field(default_factory=list)  # (name, location) of unplanned targets
+    skipped: str = ""  # why it is not checked (a file of a directory without targets)
 
 
 @dataclass
@@ -761,6 +800,8 @@ class FileReport:
     error: HorselegError | None = None
     sources: list[str] = field(default_factory=list)
     runs: int = 0
+    stopped: bool = False  # a stop signal ended the check (some targets may be unevaluated)
+    skipped: str = ""  # why the file was not checked (then it has no evaluations)
 
     @property
     def passed(self) -> bool:
@@ -771,11 +812,16 @@ class FileReport:
         return float(sum(e.time for e in self.evaluations))
 
 
-def expand_inputs(paths: Sequence[str | FsPath]) -> tuple[list[str], list[str]]:
+NO_EXPECT = "no `expect:` block (--strict makes that an error)"
+
+
+def expand_inputs(paths: Sequence[str | FsPath]) -> tuple[list[str], list[str], list[str]]:
     """Files to check: a directory stands for its *.yaml and *.yml files (sorted, not recursive),
-    leaving out the targets files among them. Returns (files, targets files left out)."""
+    leaving out the targets files among them. Returns (files, targets files left out, the files
+    that were found in a directory rather than named)."""
     files: list[str] = []
     skipped: list[str] = []
+    listed: list[str] = []
     for p in map(FsPath, paths):
         if not p.is_dir():
             files.append(str(p))
@@ -789,17 +835,25 @@ def expand_inputs(paths: Sequence[str | FsPath]) -> tuple[list[str], list[str]]:
             except HorselegError:
                 targets_file = False  # unreadable: checked (and reported) as a mechanism file
             (skipped if targets_file else files).append(str(f))
-    return files, skipped
+            if not targets_file:
+                listed.append(str(f))
+    return files, skipped, listed
 
 
-def plan_files(files: Sequence[str], sources: Sequence[T.LoadedTargets] = ()) -> list[FilePlan]:
-    """A plan per file (its own `expect:` block, or `sources` for every file when given)."""
+def plan_files(files: Sequence[str], sources: Sequence[T.LoadedTargets] = (), listed: Sequence[str] = (),
+               strict: bool = False) -> list[FilePlan]:
+    """A plan per file (its own `expect:` block, or `sources` for every file when given). A file of
+    `listed` (found in a directory) without an `expect:` block is skipped, unless `strict`: then,
+    as for a file named on its own, it is an error (exit 4)."""
     out = []
+    lenient = set() if strict or sources else set(listed)
     for f in files:
         text = ""
         try:
             text = read_text(f)
             out.append(FilePlan(f, plan_check(text, f, list(sources) or None)))
+        except NoTargets as exc:
+            out.append(FilePlan(f, skipped=NO_EXPECT) if f in lenient else FilePlan(f, error=exc))
         except HorselegError as exc:
             error = exc
             if isinstance(exc, SpecError) and _is_targets_file(text):
@@ -835,7 +889,12 @@ def run_plans(plans: Sequence[FilePlan], *, jobs: int = 1, scheduler: str | None
               on_result: Callable[[Any], None] | None = None) -> list[FileReport]:
     """Run every plan's requests in one batch (serial, `jobs` processes, or a Dask scheduler) and
     evaluate. A run's wall time is the gap between its result and the one before (over all files),
-    shared evenly by the targets reading it."""
+    shared evenly by the targets reading it.
+
+    A stop signal ends the runs (`simulation.sweep.run_all`): the targets of the runs that finished
+    are evaluated, the others are not (`Evaluation.skipped`), and every report says it was
+    `stopped`; one during the evaluation is held until the reports are made."""
+    from horseleg_cli.simulation.interrupts import deferred
     from horseleg_cli.simulation.sweep import run_all
 
     batch: list[RunRequest] = []
@@ -853,23 +912,35 @@ def run_plans(plans: Sequence[FilePlan], *, jobs: int = 1, scheduler: str | None
             on_result(result)
 
     results = run_all(batch, jobs=jobs, scheduler=scheduler, on_result=take) if batch else []
+    stopped = bool(getattr(results, "interrupted", False))
+    finished = {r.index: r for r in results if not (stopped and r.status == "interrupted")}
     order = sorted(arrival, key=arrival.get)
     spent = {i: arrival[i] - (arrival[order[k - 1]] if k else start) for k, i in enumerate(order)}
     reports = []
-    for fp, off in zip(plans, offsets, strict=True):
-        if fp.plan is None:
-            reports.append(FileReport(fp.file, _failed_entries(fp), fp.error))
-            continue
-        plan = fp.plan
-        runs = [RunData.from_record(results[off + k].record) for k in range(len(plan.requests))]
-        evals = plan.evaluate(runs)
-        readers = [0] * len(plan.requests)
-        for pt in plan.targets:
-            for k in pt.run_indices:
-                readers[k] += 1
-        for pt, ev in zip(plan.targets, evals, strict=True):
-            ev.time += sum(spent.get(off + k, 0.0) / readers[k] for k in pt.run_indices)
-        reports.append(FileReport(fp.file, evals, None, plan.sources, len(plan.requests)))
+    try:
+        with deferred():
+            for fp, off in zip(plans, offsets, strict=True):
+                if fp.skipped:
+                    reports.append(FileReport(fp.file, [], skipped=fp.skipped))
+                    continue
+                if fp.plan is None:
+                    reports.append(FileReport(fp.file, _failed_entries(fp), fp.error))
+                    continue
+                plan = fp.plan
+                runs = [RunData.from_record(finished[off + k].record) if off + k in finished else None
+                        for k in range(len(plan.requests))]
+                evals = plan.evaluate(runs)
+                readers = [0] * len(plan.requests)
+                for pt in plan.targets:
+                    for k in pt.run_indices:
+                        readers[k] += 1
+                for pt, ev in zip(plan.targets, evals, strict=True):
+                    ev.time += sum(spent.get(off + k, 0.0) / readers[k] for k in pt.run_indices)
+                reports.append(FileReport(fp.file, evals, None, plan.sources, len(plan.requests)))
+    except KeyboardInterrupt:
+        stopped = True
+    for r in reports:
+        r.stopped = stopped
     return reports
 
 
@@ -882,9 +953,12 @@ def _failed_entries(fp: FilePlan) -> list[Evaluation]:
 
 
 def exit_code(reports: Sequence[FileReport]) -> int:
-    """The first bad-input code in file order; else 9 when a target fails; else 0."""
+    """130 when a stop signal ended the check; else the first bad-input code in file order; else 9
+    when a target fails; else 0."""
     from horseleg_cli.errors import ExitCode
 
+    if any(r.stopped for r in reports):
+        return int(ExitCode.INTERRUPTED)
     for r in reports:
         if r.error is not None:
             return int(r.error.exit_code)
@@ -898,7 +972,9 @@ def report_json(reports: Sequence[FileReport]) -> dict[str, Any]:
         "targets": [e.to_json() for r in reports for e in r.evaluations],
         "files": [{"file": r.file, "passed": r.passed, "targets": len(r.evaluations), "runs": r.runs,
                    "sources": r.sources, "error": str(r.error) if r.error is not None else None,
-                   "exit_code": int(r.error.exit_code) if r.error is not None else None} for r in reports],
+                   "exit_code": int(r.error.exit_code) if r.error is not None else None,
+                   "skipped": r.skipped or None} for r in reports],
+        "stopped": any(r.stopped for r in reports),
     }
 
 
@@ -909,7 +985,7 @@ def junit_suites(reports: Sequence[FileReport]):
     suites = []
     for r in reports:
         classname = str(FsPath(r.file).with_suffix("")).replace("\\", "/").strip("./").replace("/", ".")
-        cases = []
+        cases = [JUnitCase("(file)", classname, skipped=f"not checked: {r.skipped}")] if r.skipped else []
         for e in r.evaluations:
             case = JUnitCase(e.name, classname, e.time)
             details = "\n".join(x for x in (
@@ -918,6 +994,8 @@ def junit_suites(reports: Sequence[FileReport]):
                 e.note) if x)
             if e.error:
                 case.error = (f"{r.file} cannot be checked: {str(r.error).splitlines()[0]}", str(r.error))
+            elif e.skipped:
+                case.skipped = f"not evaluated: {e.skipped}"
             elif not e.passed:
                 case.failure = (f"wanted {e.wanted}, got {e.got_text}, margin {e.margin_text}", details)
             cases.append(case)

@@ -28,6 +28,7 @@ from horseleg_cli.analysis.metrics import parameters, run_metrics
 from horseleg_cli.errors import ResultsFileError, SpecError, UsageError
 from horseleg_cli.io.results import ResultsFile
 from horseleg_cli.spec.schema import GROUND, MechanismSpec
+from horseleg_cli.spec.units import field_unit
 
 
 class NotApplicable(ResultsFileError):
@@ -140,7 +141,7 @@ class RunView:
 
     @cached_property
     def _metrics(self) -> tuple[dict | None, str]:
-        return run_metrics(self.attrs, self.fetch, self.has, self.rule)
+        return run_metrics(self.attrs, self.fetch, self.has, self.rule, f"{self.rf.path}: run {self.name!r}")
 
     @property
     def metrics(self) -> dict | None:
@@ -168,6 +169,13 @@ class RunView:
             return slice(w.start, min(w.stop + 1, len(t)))
         return slice(0, len(t))
 
+    def instants(self, count: int) -> list[int]:
+        """Up to ``count`` sample indices spread evenly over the window without its closing sample
+        (which repeats the first instant of a full cycle), in time order."""
+        w = self.window
+        n = w.stop - w.start - (1 if w.stop - w.start > 1 else 0)
+        return sorted({w.start + int(round(k * n / count)) for k in range(count)} - {w.start + n} or {w.start})
+
     @property
     def window_text(self) -> str:
         """What `window` covers, for a caption."""
@@ -189,6 +197,16 @@ class RunView:
         m = self.metrics or {}
         height, stride = m.get("step_height"), m.get("stride_length")
         return height is not None and height <= 1e-6 * (height + (stride or 0.0))
+
+    @property
+    def ground(self) -> tuple[float, float] | None:
+        """The gait rule's ground height and its stance threshold (m), None for a run without
+        metrics or a `flat_path`."""
+        m = self.metrics
+        if not m or m.get("stance_threshold") is None or self.flat_path:
+            return None
+        threshold = float(m["stance_threshold"])
+        return threshold - float(m["ground_tolerance"]), threshold
 
     def stance_spans(self) -> list[tuple[float, float]]:
         """Stance as [start, end] time spans inside the window; an interval that wraps the window
@@ -284,10 +302,7 @@ class FigureData:
         d = self.spec.drivers.get(key)
         if d is not None:
             return "m" if d.type == "distance" else "rad"
-        last = key.rsplit(".", 1)[-1]
-        if last in ("length", "lengths", "free_length") or key.startswith("points."):
-            return self.spec.units.length
-        return None
+        return field_unit(self.spec, key)
 
     def parameter_text(self, key: str) -> str:
         """The axis label of a swept parameter, e.g. ``L3 (m)``."""
@@ -320,6 +335,12 @@ class FigureData:
         if not parts:
             return self.name if len(self.all_runs) == 1 else run.name
         return ", ".join(parts)
+
+    @property
+    def ground_text(self) -> str:
+        """What the gait rule's ground is, for a legend."""
+        what = f"lowest {self.geometry.end_effector}" if self.rule.ground_line is None else "ground line"
+        return f"ground of the gait rule ({what})"
 
     # -- what applies ---------------------------------------------------------------------------
     def end_effector_lacks(self, *quantities: str) -> str:
