@@ -22,6 +22,9 @@ Residuals (|r| ≤ 1 ⇔ pass, by construction `pass` is |r| ≤ 1):
 * loop range: (Δlo, Δhi) / tolerance, r the larger in magnitude (the ends are compared modulo whole
   turns);
 * path: the largest distance / tolerance;
+* classify: 0 when the loop's type, label and transmission are the ones asked for, else `PENALTY`;
+* trend: the hinge of a `min: 0` target on the smallest step between consecutive runs (signed so
+  the wanted direction is positive): r = -1 at a flat step, 0 at `scale` (default 1) and above;
 * a target that cannot be evaluated on its run (the run stopped, the metric is undefined): `PENALTY`.
 
 A target's run is its `drivers`, its `set` overrides and its analysis: the target's, else the
@@ -49,10 +52,13 @@ from horseleg_cli.analysis.metrics import LOOP_METRICS, run_metrics
 from horseleg_cli.analysis.path import STRAIGHTEST, PathMetrics
 from horseleg_cli.analysis.setup import MetricSetup, metric_setup
 from horseleg_cli.classification import fourbar as AC
+from horseleg_cli.classification.loop_entry import loop_entry
+from horseleg_cli.classification.run import LINEAR_THRESHOLD, RATE_FLOOR, declared_levels
 from horseleg_cli.errors import HorselegError, InputFileError, ModelError, SpecError
 from horseleg_cli.io.path_reference import PathReferenceError, read_path_reference
 from horseleg_cli.io.text import number_text
 from horseleg_cli.model.compile import Model, compile_model
+from horseleg_cli.model.graph import crank_sides, loop_definitions
 from horseleg_cli.simulation.run import RunOptions, RunRequest, period_of, resolve_drivers
 from horseleg_cli.spec import targets as T
 from horseleg_cli.spec.load import LoadedSpec, Override, parse_spec, read_text, suggest
@@ -164,7 +170,7 @@ class PlannedTarget:
     name: str
     kind: str
     target: Any  # a spec.targets target
-    run: int  # index into CheckPlan.requests
+    run: int  # index into CheckPlan.requests (a trend's or classify target's first run)
     location: str
     wanted: str
     unit: str = ""
@@ -175,6 +181,17 @@ class PlannedTarget:
     reference_file: str | None = None  # where the reference was read from (None: inline samples)
     length_scale: float = 1.0  # m per unit of the mechanism file
     length_unit: str = "m"
+    runs: tuple[int, ...] = ()  # a trend's runs, in the order of its driver's values; a classify target's levels
+    at: tuple[str, ...] = ()  # a trend's driver values (levels, or numbers in the file's units); the levels' labels
+    loop_def: Any = None  # a classify target's loop (model.graph.LoopDefinition) ...
+    crank: tuple = ()  # ... the rotational drivers' sides (model.graph.crank_sides) ...
+    reference: int = 0  # ... the position of the reference level among its runs ...
+    points: tuple[str, ...] = ()  # ... and the points whose positions it reads
+
+    @property
+    def run_indices(self) -> tuple[int, ...]:
+        """Every run the target reads: its one, or a trend's or classify target's, in order."""
+        return self.runs or (self.run,)
 
 
 @dataclass
@@ -207,8 +224,10 @@ class CheckPlan:
         if len(runs) != len(self.requests):
             raise ValueError(f"{len(self.requests)} runs planned, {len(runs)} given")
         cache: dict = {}
-        return [evaluate_target(pt, runs[pt.run], self.file, self.requests[pt.run].label, cache)
-                if runs[pt.run] is not None else _not_evaluated(pt, self.file, self.requests[pt.run].label)
+        return [evaluate_target(pt, [runs[k] for k in pt.runs] if pt.runs else runs[pt.run], self.file,
+                                self.requests[pt.run].label, cache)
+                if all(runs[k] is not None for k in pt.run_indices)
+                else _not_evaluated(pt, self.file, self.requests[pt.run].label)
                 for pt in self.targets]
 
 
@@ -246,7 +265,7 @@ def plan_check(text: str, file: str, sources: Sequence[T.LoadedTargets] | None =
         flagged = {p[1] for p, _ in named if len(p) > 1}  # targets already told about
         problems = [(src.where(p), m) for p, m in named] + _parameter_problems(src, text, file)
         for i, t in enumerate(src.spec.targets):
-            if isinstance(t, T.MetricTarget):
+            if isinstance(t, T.MetricTarget | T.TrendTarget):
                 problems += _metric_problems(t, src, i, model, loaded)
             overrides = tuple(Override(p, v) for p, v in t.set_.items())
             okey = json.dumps([[o.path, o.value] for o in overrides], default=str)
@@ -256,7 +275,7 @@ def plan_check(text: str, file: str, sources: Sequence[T.LoadedTargets] | None =
                 problems.append((_where(src, i, "set"), f"this override makes the mechanism invalid: "
                                  f"{checked_overrides[okey]}"))
             explicit = t.analysis or src.spec.run.analysis
-            needs_torque = isinstance(t, T.MetricTarget) and t.metric.startswith("drivers.")
+            needs_torque = isinstance(t, T.MetricTarget | T.TrendTarget) and t.metric.startswith("drivers.")
             if explicit == "kinematic" and needs_torque:
                 problems.append((_where(src, i, "metric"), f"{t.metric} needs driver efforts: an inverse or "
                                  "dynamic run, not analysis: kinematic"))
@@ -265,10 +284,20 @@ def plan_check(text: str, file: str, sources: Sequence[T.LoadedTargets] | None =
                 bad = _first_problem(lambda d=drivers: resolve_drivers(model, d, option="drivers"))
                 if bad:
                     problems.append((_where(src, i, "drivers"), bad))
-            base = (drivers, okey, src.spec.run.options())
-            pending.append((src, i, t, base, explicit is None, explicit or model.analysis.analysis))
+            bases = []  # the runs the target reads: one, or a trend's, one per value of its driver
+            trend = isinstance(t, T.TrendTarget) and i not in flagged  # (a flagged one names what is missing)
+            levels = [tuple(sorted(st)) for _, st, _ in declared_levels(model)] if isinstance(t, T.ClassifyTarget) \
+                else [drivers]
+            for settings in _trend_settings(t, loaded) if trend else levels:
+                if trend:
+                    bad = _first_problem(lambda d=settings: resolve_drivers(model, d, option="over"))
+                    if bad:
+                        problems.append((_where(src, i, "over"), bad))
+                        break
+                bases.append((settings, okey, src.spec.run.options()))
+            pending.append((src, i, t, tuple(bases), explicit is None, explicit or model.analysis.analysis))
             if explicit is None and needs_torque and model.analysis.analysis == "kinematic":
-                upgrade.add(base)
+                upgrade.update(bases)
         if problems:
             raise SpecError(src.file, problems)
     requests: list[RunRequest] = []
@@ -279,28 +308,59 @@ def plan_check(text: str, file: str, sources: Sequence[T.LoadedTargets] | None =
                                 straightest=bool(reads & set(STRAIGHTEST)))  # the search only when read
     names: dict[str, int] = {}
     problems = []
-    for src, i, t, base, defaulted, analysis in pending:
-        if defaulted and analysis == "kinematic" and base in upgrade:
-            analysis = "inverse"
-        key = (*base, analysis)
-        if key not in index_of:
-            index_of[key] = len(requests)
-            drivers, _, run_layer = base
-            overrides = tuple(Override(p, v) for p, v in t.set_.items())
-            options = RunOptions(analysis=analysis).over(run_layer)
-            requests.append(RunRequest(text, file, len(requests), _run_label(drivers, overrides, analysis, model),
-                                       options, overrides, drivers))
+    for src, i, t, bases, defaulted, analysis in pending:
+        indices = []
+        for base in bases:
+            run_analysis = "inverse" if defaulted and analysis == "kinematic" and base in upgrade else analysis
+            key = (*base, run_analysis)
+            if key not in index_of:
+                index_of[key] = len(requests)
+                drivers, _, run_layer = base
+                overrides = tuple(Override(p, v) for p, v in t.set_.items())
+                options = RunOptions(analysis=run_analysis).over(run_layer)
+                requests.append(RunRequest(text, file, len(requests),
+                                           _run_label(drivers, overrides, run_analysis, model), options, overrides,
+                                           drivers))
+            indices.append(index_of[key])
         name = t.name or default_name(t)
         names[name] = names.get(name, 0) + 1
         if names[name] > 1:
             name = f"{name} #{names[name]}"
         try:
-            planned.append(_planned(t, src, i, name, index_of[key], model, loaded, setup))
+            pt = _planned(t, src, i, name, indices[0], model, loaded, setup)
+            if isinstance(t, T.TrendTarget):
+                pt = dataclasses.replace(pt, runs=tuple(indices), at=tuple(v for _, v in _trend_values(t, loaded)))
+            if isinstance(t, T.ClassifyTarget):
+                pt = _classify_planned(pt, indices, model, loaded)
+            planned.append(pt)
         except SpecError as exc:  # a reference that cannot be used
             problems += [(exc.file, p) for p in exc.problems]
     if problems:
         raise SpecError(problems[0][0], [p for _, p in problems])
     return CheckPlan(file, text, requests, planned, list(dict.fromkeys(s.file for s in sources)))
+
+
+def _classify_planned(pt: PlannedTarget, runs: list[int], model: Model, loaded: LoadedSpec) -> PlannedTarget:
+    """A classify target with what `classify` would read: its loop, the crank sides, the levels."""
+    crank = crank_sides(loaded.spec, model)
+    defs, _, _ = loop_definitions(loaded.spec, model, crank)
+    levels = declared_levels(model)
+    return dataclasses.replace(pt, runs=tuple(runs), at=tuple(label for label, _, _ in levels),
+                               loop_def=next(d for d in defs if d.name == pt.target.classify), crank=tuple(crank),
+                               reference=next(k for k, (_, _, ref) in enumerate(levels) if ref),
+                               points=tuple(model.point_names))
+
+
+def _trend_values(t: T.TrendTarget, loaded: LoadedSpec) -> list[tuple[str, str]]:
+    """(driver, value) of each of a trend's runs, in order (values as `drivers:` takes them)."""
+    levels = dict(getattr(loaded.spec.drivers[t.driver], "levels", None) or {})
+    return [(t.driver, v) for v in t.values(levels)]
+
+
+def _trend_settings(t: T.TrendTarget, loaded: LoadedSpec) -> list[tuple[tuple[str, str], ...]]:
+    """The driver settings of each of a trend's runs: its own driver's value with the others held."""
+    held = [(k, str(v)) for k, v in t.drivers.items()]
+    return [tuple(sorted([*held, dv])) for dv in _trend_values(t, loaded)]
 
 
 def _first_problem(call: Callable[[], Any]) -> str | None:
@@ -340,9 +400,9 @@ def metric_names(model: Model) -> list[str]:
     return names
 
 
-def _metric_problems(t: T.MetricTarget, src: T.LoadedTargets, i: int, model: Model,
+def _metric_problems(t: T.MetricTarget | T.TrendTarget, src: T.LoadedTargets, i: int, model: Model,
                      loaded: LoadedSpec) -> list[tuple[str, str]]:
-    where = _where(src, i, "metric")
+    where = _where(src, i, "trend" if isinstance(t, T.TrendTarget) else "metric")
     known = metric_names(model)
     if t.metric not in known:
         hint = suggest(t.metric, known)
@@ -385,7 +445,7 @@ def _metric_problems(t: T.MetricTarget, src: T.LoadedTargets, i: int, model: Mod
 
 
 METRIC_UNITS = {"duty_factor": "", "time_ratio": "", "transmission_angle_min": "rad", "transmission_angle_max": "rad",
-                "foot_speed_min": "m/s", "foot_speed_max": "m/s",
+                "foot_speed_min": "m/s", "foot_speed_max": "m/s", "walking_speed": "m/s",
                 "speed_rise_before_touchdown": "m/s^2", "speed_drop_after_touchdown": "m/s^2",
                 "foot_acceleration_max": "m/s^2", "period": "s", "power_mean": "W", "power_mean_positive": "W",
                 "power_mean_negative": "W"}
@@ -407,7 +467,7 @@ def _planned(t, src: T.LoadedTargets, i: int, name: str, run: int, model: Model,
     where = _where(src, i)
     scale, unit = model.units.length, loaded.spec.units.length
     common = dict(name=name, kind=kind, target=t, run=run, location=where, length_scale=scale, length_unit=unit)
-    if isinstance(t, T.MetricTarget):
+    if isinstance(t, T.MetricTarget | T.TrendTarget):
         u = metric_unit(t.metric, model)
         rule = target_rule(loaded.spec, t.gait)
         return PlannedTarget(**common, wanted=wanted_text(t, u), unit=u, rule=rule, setup=setup.with_rule(rule))
@@ -416,6 +476,8 @@ def _planned(t, src: T.LoadedTargets, i: int, name: str, run: int, model: Model,
     if isinstance(t, T.LoopTarget):
         angle = tuple(getattr(loaded.spec.loops[t.loop], t.angle))
         return PlannedTarget(**common, wanted=wanted_text(t), unit="deg", angle=angle)
+    if isinstance(t, T.ClassifyTarget):
+        return PlannedTarget(**common, wanted=wanted_text(t))
     ref = _reference(t.path, src, i, scale)
     return PlannedTarget(**common, wanted=wanted_text(t, unit), unit=unit, reference=ref,
                          reference_file=None if t.path.samples is not None else str(_reference_path(t.path, src)))
@@ -467,6 +529,10 @@ def default_name(t) -> str:
         return "status" + _at(t)
     if isinstance(t, T.LoopTarget):
         return f"{t.loop}.{t.angle}" + _at(t)
+    if isinstance(t, T.TrendTarget):
+        return f"{t.metric} {t.direction} over {t.driver}" + _at(t)
+    if isinstance(t, T.ClassifyTarget):
+        return f"{t.classify} class" + _at(t)
     src = FsPath(t.path.reference).name if t.path.reference else "samples"
     return f"path of {t.path.point} vs {src}" + _at(t)
 
@@ -486,14 +552,21 @@ def wanted_text(t, unit: str = "") -> str:
         return f"{t.status}{extra}"
     if isinstance(t, T.LoopTarget):
         return f"[{_num(t.range[0])}, {_num(t.range[1])}] +/- {_num(t.tolerance)} deg"
+    if isinstance(t, T.TrendTarget):
+        over = t.over[t.driver]
+        values = over if isinstance(over, str) else ", ".join(v if isinstance(v, str) else _num(v) for v in over)
+        return f"{'rises' if t.direction == 'increasing' else 'falls'} at every step of {t.driver} = {values}"
+    if isinstance(t, T.ClassifyTarget):
+        return " / ".join(t.wanted().values())
     return f"distance <= {_num(t.tolerance)}{u}"
 
 
 # -------------------------------------------------------------------------------- evaluation
-def evaluate_target(pt: PlannedTarget, run: RunData, file: str = "", run_label: str = "",
+def evaluate_target(pt: PlannedTarget, run: RunData | Sequence[RunData], file: str = "", run_label: str = "",
                     cache: dict | None = None) -> Evaluation:
-    """One target on its run's data. `cache` (a dict shared over one evaluation pass) keeps the
-    metrics of a run computed once for all the targets reading it."""
+    """One target on its run's data (a trend or classify target: its runs', in order). `cache` (a
+    dict shared over one evaluation pass) keeps the metrics of a run computed once for all the
+    targets reading it."""
     t0 = _time.perf_counter()
     cache = {} if cache is None else cache
     ev = _EVALUATORS[pt.kind](pt, run, cache)
@@ -525,8 +598,9 @@ def _stopped(run: RunData) -> str | None:
     return f"the run did not finish (status {status}{': ' + message if message else ''})"
 
 
-def _eval_metric(pt: PlannedTarget, run: RunData, cache: dict) -> Evaluation:
-    t: T.MetricTarget = pt.target
+def _metric_of(pt: PlannedTarget, run: RunData, cache: dict) -> tuple[float | None, str]:
+    """The target's metric on `run` under its stance rule, or None and why not. `cache` keeps each
+    run's metrics per rule, computed once for every target reading them."""
     key = (id(run), pt.rule)
     if key not in cache:
         try:
@@ -535,13 +609,20 @@ def _eval_metric(pt: PlannedTarget, run: RunData, cache: dict) -> Evaluation:
             cache[key] = (None, f"the metrics cannot be taken: {exc}")
     metrics, note = cache[key]
     if metrics is None:
-        return _unanswered(note)
+        return None, note
     got: Any = metrics
-    for part in t.metric.split("."):
+    for part in pt.target.metric.split("."):
         got = got.get(part) if isinstance(got, dict) else None
     if got is None or not math.isfinite(float(got)):
-        return _unanswered(f"{t.metric} is not defined for this run")
-    got = float(got)
+        return None, f"{pt.target.metric} is not defined for this run"
+    return float(got), ""
+
+
+def _eval_metric(pt: PlannedTarget, run: RunData, cache: dict) -> Evaluation:
+    t: T.MetricTarget = pt.target
+    got, note = _metric_of(pt, run, cache)
+    if got is None:
+        return _unanswered(note)
     if t.value is not None:
         tol = t.abs_tolerance()
         d = got - float(t.value)
@@ -663,6 +744,55 @@ def _eval_path(pt: PlannedTarget, run: RunData, cache: dict) -> Evaluation:
     return Evaluation("", "", "", "", got, tol - got, False, got / tol, components, note=note)
 
 
+def _eval_trend(pt: PlannedTarget, runs: Sequence[RunData], cache: dict) -> Evaluation:
+    """got and margin: the smallest step between consecutive runs, signed so that the wanted
+    direction is positive (a pass: >= 0); `values` and `at` list every run's metric and setting."""
+    t: T.TrendTarget = pt.target
+    values = []
+    for run, at in zip(runs, pt.at, strict=True):
+        got, note = _metric_of(pt, run, cache)
+        if got is None:
+            return _unanswered(f"{t.driver} = {at}: {note}")
+        values.append(got)
+    sign = 1.0 if t.direction == "increasing" else -1.0
+    steps = [sign * (b - a) for a, b in zip(values, values[1:], strict=False)]
+    k = min(range(len(steps)), key=steps.__getitem__)
+    smallest = steps[k]
+    r = -max(1.0 - smallest / t.hinge_scale(), 0.0)
+    at = [a if not T.is_number(a) else number_text(float(a), 4) for a in pt.at]  # levels by name
+    note = (f"smallest step from {t.driver} = {at[k]} to {at[k + 1]}; values "
+            + ", ".join(number_text(v, 4) for v in values))
+    return Evaluation("", "", "", "", smallest, smallest, False, r, (r,), note=note,
+                      extra={"values": values, "at": list(pt.at)})
+
+
+def _eval_classify(pt: PlannedTarget, runs: Sequence[RunData], cache: dict) -> Evaluation:
+    """The loop's entry as `classify` makes it, from each level's run (its last crank period); got:
+    the asked-for fields in order, `type`, `label`, `transmission` and `linearity_index` beside."""
+    t: T.ClassifyTarget = pt.target
+    stopped = next((s for s in map(_stopped, runs) if s), None)
+    if stopped:
+        return _unanswered(stopped)
+    try:
+        cycles = []
+        for run, label in zip(runs, pt.at, strict=True):
+            w = _window_samples(run)
+            cycles.append((label, {p: run.fetch(f"points/{p}/position")[w] for p in pt.points}))
+        entry = loop_entry(pt.loop_def, cycles, pt.reference, pt.crank, eps_fraction=AC.DEFAULT_EPS_FRACTION,
+                           linear_threshold=LINEAR_THRESHOLD, rate_floor=RATE_FLOOR)
+    except (ValueError, KeyError) as exc:
+        return _unanswered(f"the loop cannot be classified: {exc}")
+    tr = entry.get("transmission") or {}
+    found = {"type": entry["type"], "label": entry["label"],
+             "transmission": None if not tr else "linear" if tr["linear"] else "non-linear"}
+    wanted = t.wanted()
+    off = [k for k, v in wanted.items() if found[k] != v]
+    r = PENALTY if off else 0.0
+    note = "; ".join(f"{k} {found[k]}, not {wanted[k]}" for k in off)
+    return Evaluation("", "", "", "", " / ".join(str(found[k]) for k in wanted), None, False, r, (r,), note=note,
+                      extra={**found, "linearity_index": tr.get("linearity_index")})
+
+
 def residual_count(pt: PlannedTarget) -> int:
     """How many residual components a target gives when it can be evaluated (fit's least squares
     needs a vector of one length): 2 for a loop range, 2 per reference sample for a path, else 1."""
@@ -674,7 +804,8 @@ def residual_count(pt: PlannedTarget) -> int:
 
 
 _EVALUATORS: dict[str, Callable[[PlannedTarget, RunData, dict], Evaluation]] = {
-    "metric": _eval_metric, "status": _eval_status, "loop": _eval_loop, "path": _eval_path,
+    "metric": _eval_metric, "status": _eval_status, "loop": _eval_loop, "path": _eval_path, "trend": _eval_trend,
+    "classify": _eval_classify,
 }
 
 
@@ -829,9 +960,10 @@ def run_plans(plans: Sequence[FilePlan], *, jobs: int = 1, scheduler: str | None
                 evals = plan.evaluate(runs)
                 readers = [0] * len(plan.requests)
                 for pt in plan.targets:
-                    readers[pt.run] += 1
+                    for k in pt.run_indices:
+                        readers[k] += 1
                 for pt, ev in zip(plan.targets, evals, strict=True):
-                    ev.time += spent.get(off + pt.run, 0.0) / readers[pt.run]
+                    ev.time += sum(spent.get(off + k, 0.0) / readers[k] for k in pt.run_indices)
                 reports.append(FileReport(fp.file, evals, None, plan.sources, len(plan.requests)))
     except KeyboardInterrupt:
         stopped = True
