@@ -20,8 +20,8 @@ run: {dt: 0.02}
 parameters: {bodies.crank.length: [0.09, 0.11], bodies.rocker.length: [0.29, 0.31]}
 search: {method: local, polish_iterations: 3, compass_steps: 0}
 targets:
-  - {name: stride, metric: stride_length, value: 0.2, tolerance: 0.001}
-  - {name: lift, metric: step_height, min: 0.0}
+  - {name: stroke, metric: stroke, value: 0.2, tolerance: 0.001}
+  - {name: length, metric: path_length, min: 0.0}
 """
 
 
@@ -39,7 +39,7 @@ def test_a_loaded_file_checks_as_its_path(tmp_path):
     path = _file(tmp_path)
     t = hl.load_targets(path)
     assert t.path == path and t.file == str(path) and t.text == FIT_FILE and len(t) == 2
-    assert [g["name"] for g in t.targets] == ["stride", "lift"]
+    assert [g["name"] for g in t.targets] == ["stroke", "length"]
     assert _rows(hl.check(FOURBAR, t)) == _rows(hl.check([FOURBAR], [path]))
 
 
@@ -52,23 +52,23 @@ def test_targets_only_checks_a_mechanism_the_parameters_do_not_name(tmp_path):
     assert "parameters" not in only.data and "search" not in only.data and only.path is None
     # ... and the targets alone check it; every other block is kept
     report = hl.check(jansen, only)
-    assert report["files"][0]["error"] is None and [r["name"] for r in report["targets"]] == ["stride", "lift"]
+    assert report["files"][0]["error"] is None and [r["name"] for r in report["targets"]] == ["stroke", "length"]
     assert only.data["run"] == {"dt": 0.02}
 
 
 def test_variants_change_what_they_say_and_leave_the_original_alone(tmp_path):
     t = hl.load_targets(_file(tmp_path))
-    heavier = t.map_targets(lambda g: {**g, "weight": 3.0} if g["name"] == "stride" else g)
+    heavier = t.map_targets(lambda g: {**g, "weight": 3.0} if g["name"] == "stroke" else g)
     assert [g.get("weight") for g in heavier.targets] == [3.0, None]
     assert [g.get("weight") for g in t.targets] == [None, None]
-    dropped = t.map_targets(lambda g: None if g["name"] == "lift" else g)
-    assert [g["name"] for g in dropped.targets] == ["stride"]
+    dropped = t.map_targets(lambda g: None if g["name"] == "length" else g)
+    assert [g["name"] for g in dropped.targets] == ["stroke"]
     fine = t.replace(run={"dt": 0.005})
     assert fine.loaded.spec.run.dt == 0.005 and t.loaded.spec.run.dt == 0.02
     assert "run" not in t.replace(run=None).data
-    # the checked value follows the variant: the same stride, a tolerance ten times wider
-    wide = t.map_targets(lambda g: {**g, "tolerance": 0.01} if g["name"] == "stride" else g)
-    narrow_r, wide_r = (next(r["r"] for r in hl.check(FOURBAR, x)["targets"] if r["name"] == "stride")
+    # the checked value follows the variant: the same stroke, a tolerance ten times wider
+    wide = t.map_targets(lambda g: {**g, "tolerance": 0.01} if g["name"] == "stroke" else g)
+    narrow_r, wide_r = (next(r["r"] for r in hl.check(FOURBAR, x)["targets"] if r["name"] == "stroke")
                         for x in (t, wide))
     assert wide_r == pytest.approx(narrow_r / 10, rel=1e-12)
 
@@ -76,7 +76,7 @@ def test_variants_change_what_they_say_and_leave_the_original_alone(tmp_path):
 def test_an_invalid_variant_is_a_spec_error_naming_the_field(tmp_path):
     t = hl.load_targets(_file(tmp_path))
     with pytest.raises(SpecError) as err:
-        t.map_targets(lambda g: {**g, "tolerance": -1.0} if g["name"] == "stride" else g)
+        t.map_targets(lambda g: {**g, "tolerance": -1.0} if g["name"] == "stroke" else g)
     assert "tolerance" in str(err.value) and "(changed)" in str(err.value)
     with pytest.raises(SpecError):
         t.replace(targets=[])

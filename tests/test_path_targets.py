@@ -150,7 +150,7 @@ def test_hermite_reproduces_every_polynomial_of_its_degree(nodes, degree, second
     want = values(lambda q: q, ts)
     assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max()
     if nodes == 2:  # the closed-form quintic and the divided differences agree
-        from horseleg_cli.core.kinematics import _hermite_stencil
+        from horseleg_cli.core.newton import _hermite_stencil
 
         stencil = _hermite_stencil(tn, values(lambda q: q, tn), values(lambda q: q.deriv(), tn), an, ts, 2)
         assert np.abs(stencil - got).max() <= 1e-12 * np.abs(want).max()

@@ -94,8 +94,28 @@ class RunData:
 
     @classmethod
     def from_record(cls, record) -> RunData:
-        """From an io.results.RunRecord (datasets as (array, unit))."""
-        return cls(record.attrs, {k: v[0] for k, v in record.datasets.items()})
+        """From an io.results.RunRecord (datasets as (array, unit)), read through: a record whose
+        datasets are made when read (`simulation.run.RunDatasets`) makes only those the targets read."""
+        return cls(record.attrs, _Arrays(record.datasets))
+
+
+class _Arrays(Mapping):
+    """A record's datasets without their units."""
+
+    def __init__(self, datasets: Mapping[str, tuple[np.ndarray, str | None]]):
+        self._datasets = datasets
+
+    def __getitem__(self, path: str) -> np.ndarray:
+        return self._datasets[path][0]
+
+    def __contains__(self, path) -> bool:
+        return path in self._datasets
+
+    def __iter__(self):
+        return iter(self._datasets)
+
+    def __len__(self) -> int:
+        return len(self._datasets)
 
 
 # ----------------------------------------------------------------------------------- evaluations
@@ -697,7 +717,8 @@ def path_offsets(pt: PlannedTarget, run: RunData) -> np.ndarray:
     """(n, 2) offsets (file length unit) of the run's point at the reference's instants from the
     reference at each of its samples. ValueError when the run does not cover them.
 
-    An instant between two samples takes the point's position from the Hermite polynomial through
+    An instant on one of the run's samples (to 1e-12 of its time) takes that sample's position; one
+    between two samples takes the point's position from the Hermite polynomial through
     the positions, velocities and accelerations the run holds at the `PATH_NODES` samples around it
     (`core.kinematics.hermite`, degree 11): a fitted design is judged by its motion, not by where
     the run's samples fall. On a four-bar's coupler point at dt 0.02 s the error is at round-off
@@ -718,9 +739,19 @@ def path_offsets(pt: PlannedTarget, run: RunData) -> np.ndarray:
     keep = slice(None)
     if len(time) > PATH_NODES + 1 and time[-1] - time[-2] < 0.5 * (time[-2] - time[-3]):
         keep = np.r_[0:len(time) - 2, len(time) - 1]
-    xy = hermite(time[keep], *(run.fetch(f"points/{point}/{what}")[keep] for what in ("position", "velocity",
-                                                                                    "acceleration")),
-                 np.clip(t_ref, time[0], time[-1]), nodes=PATH_NODES)
+    t, at = time[keep], np.clip(t_ref, time[0], time[-1])
+    position = run.fetch(f"points/{point}/position")[keep]
+    # an instant that is one of the run's samples (a reference taken at the run's own time step)
+    # takes that sample: the polynomial would give it back but for round-off, at a cost
+    j = np.clip(np.searchsorted(t, at), 0, len(t) - 1)
+    j = np.where((j > 0) & (np.abs(t[j - 1] - at) < np.abs(t[j] - at)), j - 1, j)
+    on_sample = np.abs(t[j] - at) <= 1e-12 * np.maximum(np.abs(at), float(t[-1] - t[0]) / len(t))
+    xy = position[j]
+    between = ~on_sample
+    if between.any():
+        xy[between] = hermite(t, position, *(run.fetch(f"points/{point}/{what}")[keep]
+                                             for what in ("velocity", "acceleration")),
+                              at[between], nodes=PATH_NODES)
     return (xy - xy_ref) / pt.length_scale
 
 

@@ -271,14 +271,19 @@ def point_kinematics(
     data: Data | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Global position, velocity and acceleration (B, P, 2) of points `local` (P, 2) on `bodies` (P,).
-    `data`: the samples' pose and rates already evaluated (its rotors are reused)."""
-    if data is None:
-        data = state(model, q, qd)
+    `data`: the samples' pose and rates already evaluated (its rotors are reused); without it only
+    the points' own bodies are evaluated."""
     qdde = extend(model, qdd)
-    s = data.rotor.take(bodies, axis=-1) * (local[:, 0] + 1j * local[:, 1])  # A s', complex
-    w = data.omega.take(bodies, axis=-1)
+    if data is None:
+        qe, qde = extend(model, q)[:, bodies], extend(model, qd)[:, bodies]
+        rotor, w = np.cos(qe[..., 2]) + 1j * np.sin(qe[..., 2]), qde[..., 2]
+        origin, origin_rate = qe[..., 0] + 1j * qe[..., 1], qde[..., 0] + 1j * qde[..., 1]
+    else:
+        rotor, w = data.rotor.take(bodies, axis=-1), data.omega.take(bodies, axis=-1)
+        origin, origin_rate = data.position.take(bodies, axis=-1), data.velocity.take(bodies, axis=-1)
+    s = rotor * (local[:, 0] + 1j * local[:, 1])  # A s', complex
     a = qdde[:, bodies, 2]
-    pos = data.position.take(bodies, axis=-1) + s
-    vel = data.velocity.take(bodies, axis=-1) + 1j * w * s
+    pos = origin + s
+    vel = origin_rate + 1j * w * s
     acc = (qdde[:, bodies, 0] + 1j * qdde[:, bodies, 1]) + (1j * a - w * w) * s
     return tuple(np.stack([z.real, z.imag], axis=-1) for z in (pos, vel, acc))

@@ -295,7 +295,7 @@ class Objective:
                 runs.append(RunData.from_record(_error(request, workspace)))
                 continue
             try:  # a stop signal stops the search (KeyboardInterrupt), never ends one run of it
-                outcome = execute(request, workspace=workspace, keep_stopped=False)
+                outcome = execute(request, workspace=workspace, keep_stopped=False, lazy=True)
             except HorselegError as exc:
                 runs.append(RunData.from_record(_error(request, exc)))
                 continue
@@ -359,12 +359,12 @@ class Objective:
 def residuals_of(plan: CheckPlan, evaluations: Sequence[Evaluation]) -> np.ndarray:
     """sqrt(weight) times each target's residual components, one fixed length whatever the runs give
     (a target its run cannot answer fills its components so that their squares sum to r^2)."""
-    out: list[float] = []
+    out: list[np.ndarray] = []
     for pt, e in zip(plan.targets, evaluations, strict=True):
         n, w = residual_count(pt), math.sqrt(e.weight)
-        comps = e.residuals if len(e.residuals) == n else (e.r / math.sqrt(n),) * n
-        out.extend(w * c for c in comps)
-    return np.asarray(out, dtype=float)
+        comps = np.asarray(e.residuals, dtype=float) if len(e.residuals) == n else np.full(n, e.r / math.sqrt(n))
+        out.append(w * comps)
+    return np.concatenate(out) if out else np.zeros(0)
 
 
 def conditioning_of(model, traj) -> np.ndarray:

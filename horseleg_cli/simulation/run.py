@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
@@ -31,7 +31,7 @@ from horseleg_cli.spec.load import LoadedSpec, Override, parse_spec, suggest
 from horseleg_cli.spec.settings import RunOptions
 
 __all__ = ["RunOptions", "RunOutcome", "RunRequest", "assemble", "datasets", "execute", "period_of",
-           "resolve_drivers", "solve_together", "stored"]
+           "resolve_drivers", "RunDatasets", "solve_together", "stored"]
 
 
 @dataclass(frozen=True)
@@ -121,7 +121,8 @@ def resolve_drivers(model: Model, settings: tuple[tuple[str, str], ...], option:
 def execute(request: RunRequest, progress: Callable[[int, int], None] | None = None,
             loaded: LoadedSpec | None = None, model: Model | None = None,
             sink: Callable[[dict], None] | None = None, workspace: Workspace | None = None,
-            solved: Trajectory | NumericalError | None = None, keep_stopped: bool = True) -> RunOutcome:
+            solved: Trajectory | NumericalError | None = None, keep_stopped: bool = True,
+            lazy: bool = False) -> RunOutcome:
     """Run one request. Numerical failures come back as an outcome with a status (and the samples
     computed before the failure, possibly none); spec and model errors raise. A stop signal
     (KeyboardInterrupt) ends the run with status "interrupted" and the samples so far, for a caller
@@ -165,7 +166,7 @@ def execute(request: RunRequest, progress: Callable[[int, int], None] | None = N
         try:
             try:
                 for piece in pieces:
-                    out.add(piece, stored(datasets(model, piece, gravity), opts.store))
+                    out.add(piece, {} if lazy else stored(datasets(model, piece, gravity), opts.store))
             except KeyboardInterrupt:  # between two segments: the run stops after the samples handed on
                 t_stop = times[min(out.samples, len(times) - 1)]
                 raise RunInterrupted(f"interrupted at t = {t_stop:.6g} s", partial=Trajectory.empty(model)) from None
@@ -176,7 +177,7 @@ def execute(request: RunRequest, progress: Callable[[int, int], None] | None = N
             if analysis in ("inverse", "dynamic") and piece.lam is None:
                 piece.lam = D.inverse_dynamics(model, ws, piece, gravity)
             if len(piece) or not out.samples:
-                out.add(piece, stored(datasets(model, piece, gravity), opts.store))
+                out.add(piece, {} if lazy else stored(datasets(model, piece, gravity), opts.store))
             status, message, details = exc.status, exc.message, list(exc.details)
             code = int(exc.exit_code)
     attrs: dict[str, Any] = {
@@ -206,8 +207,10 @@ def execute(request: RunRequest, progress: Callable[[int, int], None] | None = N
     attrs.update({f"option.{k}": v for k, v in opts.given().items()})
     if request.overrides:
         attrs["overrides"] = {o.path: o.value for o in request.overrides}
-    record = RunRecord(run_name(request.index, request.label), attrs, out.datasets())
-    return RunOutcome(record, out.trajectory(), model, status, message, details, code, ws)
+    trajectory = out.trajectory()
+    data = RunDatasets(model, trajectory, gravity, opts.store) if lazy and sink is None else out.datasets()
+    record = RunRecord(run_name(request.index, request.label), attrs, data)
+    return RunOutcome(record, trajectory, model, status, message, details, code, ws)
 
 
 @dataclass(frozen=True)
@@ -474,51 +477,151 @@ Q_UNITS = "m, m, rad"
 
 
 def datasets(model: Model, traj: Trajectory, gravity) -> dict[str, tuple[np.ndarray, str | None]]:
-    """The /runs/<run>/ datasets of docs/results-format.md for a trajectory."""
-    out: dict[str, tuple[np.ndarray, str | None]] = {"time": (traj.time, "s")}
-    N, nb = len(traj), model.n_bodies
-    q3 = traj.q.reshape(N, nb, 3)
-    qd3 = traj.qd.reshape(N, nb, 3)
-    qdd3 = traj.qdd.reshape(N, nb, 3)
-    for i, b in enumerate(model.body_names):
-        out[f"bodies/{b}/q"] = (q3[:, i], "m, m, rad")
-        out[f"bodies/{b}/qd"] = (qd3[:, i], "m/s, m/s, rad/s")
-        out[f"bodies/{b}/qdd"] = (qdd3[:, i], "m/s^2, m/s^2, rad/s^2")
-    # one evaluation of the samples' pose, rates and drivers serves every dataset below
-    data = C.state(model, traj.q, traj.qd, traj.f, traj.fd, traj.fdd)
-    pos, vel, acc = C.point_kinematics(model, traj.q, traj.qd, traj.qdd, model.point_body, model.point_local, data)
-    for k, p in enumerate(model.point_names):
-        out[f"points/{p}/position"] = (pos[:, k], "m")
-        out[f"points/{p}/velocity"] = (vel[:, k], "m/s")
-        out[f"points/{p}/acceleration"] = (acc[:, k], "m/s^2")
-    values = C.driver_values(model, traj.q, data)
-    if traj.lam is not None:
-        effort, power = R.driver_efforts(model, traj.q, traj.qd, traj.lam, traj.f, data)
-    for d in model.drivers:
-        out[f"drivers/{d.name}/value"] = (values[:, d.column], d.unit)
-        out[f"drivers/{d.name}/target"] = (traj.f[:, d.column], d.unit)
+    """The /runs/<run>/ datasets of docs/results-format.md for a trajectory, in the order a results
+    file lists them."""
+    return dict(RunDatasets(model, traj, gravity))
+
+
+class RunDatasets(Mapping):
+    """A run's datasets (path -> (array, unit)), each family of them (`GROUPS`: the bodies, the
+    points, the drivers, ...) made when one of its paths is first read. A fit's candidate reads a
+    few datasets of its runs (a foot's path, a driver's effort): it makes those and no others.
+    `store` leaves out what a run stored that way would not hold (`stored`)."""
+
+    GROUPS = ("time", "bodies", "points", "drivers", "joints", "energy", "violations")
+
+    def __init__(self, model: Model, traj: Trajectory, gravity, store: str = "all"):
+        self.model, self.traj, self.gravity, self.store = model, traj, gravity, store
+        self._made: dict[str, dict] = {}
+        self._state = None
+
+    @staticmethod
+    def group_of(path: str) -> str | None:
+        """The family a path belongs to; a point's datasets are a family of their own."""
+        head = path.split("/", 1)[0]
+        if head == "points":
+            return "/".join(path.split("/")[:2])
+        if head in ("bodies", "drivers", "joints", "energy", "time"):
+            return head
+        return "violations" if path in ("constraint_violation", "angle_violation", "velocity_violation") else None
+
+    def group(self, name: str) -> dict:
+        if name not in self._made:
+            if name.startswith("points/"):
+                made = self._points([name.split("/", 1)[1]], self._state)
+            else:
+                made = getattr(self, f"_{name}")()
+            self._made[name] = made if self.store == "all" else stored(made, self.store)
+        return self._made[name]
+
+    def _names(self):
+        for name in self.GROUPS:
+            if name != "points":
+                yield name
+                continue
+            missing = [p for p in self.model.point_names if f"points/{p}" not in self._made]
+            if missing:  # every point at once, from the one pose evaluation
+                made = self._points(missing, self.state)
+                for p in missing:
+                    part = {k: v for k, v in made.items() if k.split("/")[1] == p}
+                    self._made[f"points/{p}"] = part if self.store == "all" else stored(part, self.store)
+            yield from (f"points/{p}" for p in self.model.point_names)
+
+    def __getitem__(self, path: str):
+        name = self.group_of(path)
+        if name is None or (name.startswith("points/") and name[7:] not in self.model.point_names):
+            raise KeyError(path)
+        return self.group(name)[path]
+
+    def __contains__(self, path) -> bool:
+        try:
+            self[path]
+        except KeyError:
+            return False
+        return True
+
+    def __iter__(self):
+        for name in self._names():
+            yield from self.group(name)
+
+    def __len__(self) -> int:
+        return sum(len(self.group(name)) for name in self._names())
+
+    @property
+    def state(self):
+        """One evaluation of the samples' pose, rates and drivers, which every family but the
+        bodies' reads."""
+        if self._state is None:
+            t = self.traj
+            self._state = C.state(self.model, t.q, t.qd, t.f, t.fd, t.fdd)
+        return self._state
+
+    def _time(self) -> dict:
+        return {"time": (self.traj.time, "s")}
+
+    def _bodies(self) -> dict:
+        model, traj = self.model, self.traj
+        N, nb = len(traj), model.n_bodies
+        q3, qd3, qdd3 = (a.reshape(N, nb, 3) for a in (traj.q, traj.qd, traj.qdd))
+        out = {}
+        for i, b in enumerate(model.body_names):
+            out[f"bodies/{b}/q"] = (q3[:, i], "m, m, rad")
+            out[f"bodies/{b}/qd"] = (qd3[:, i], "m/s, m/s, rad/s")
+            out[f"bodies/{b}/qdd"] = (qdd3[:, i], "m/s^2, m/s^2, rad/s^2")
+        return out
+
+    def _points(self, names: Sequence[str], state) -> dict:
+        """The points' positions, velocities and accelerations; without `state` from their bodies' alone."""
+        model, traj = self.model, self.traj
+        k = [model.point_index(p) for p in names]
+        pos, vel, acc = C.point_kinematics(model, traj.q, traj.qd, traj.qdd, model.point_body[k],
+                                           model.point_local[k], state)
+        out = {}
+        for k, p in enumerate(names):
+            out[f"points/{p}/position"] = (pos[:, k], "m")
+            out[f"points/{p}/velocity"] = (vel[:, k], "m/s")
+            out[f"points/{p}/acceleration"] = (acc[:, k], "m/s^2")
+        return out
+
+    def _drivers(self) -> dict:
+        model, traj = self.model, self.traj
+        values = C.driver_values(model, traj.q, self.state)
         if traj.lam is not None:
-            out[f"drivers/{d.name}/effort"] = (effort[:, d.column], "N m" if d.kind == "rotational" else "N")
-            out[f"drivers/{d.name}/power"] = (power[:, d.column], "W")
-    coordinates = C.joint_coordinates(model, traj.q, data)
-    reactions = R.joint_reactions(model, traj.q, traj.lam, data) if traj.lam is not None else {}
-    for name in model.joint_names:  # a joint's datasets together, in the order a results file lists them
-        for key, values in coordinates.get(name, {}).items():
-            out[f"joints/{name}/{key}"] = (values, "rad" if key == "angle" else "m")
-        parts = reactions.get(name, {})
-        if "reaction" in parts:
-            out[f"joints/{name}/reaction"] = (parts["reaction"], "N")
-        if "reaction_moment" in parts:
-            out[f"joints/{name}/reaction_moment"] = (parts["reaction_moment"], "N m")
-    T, V = energies(model, traj.q, traj.qd, gravity, data)
-    out["energy/kinetic"] = (T, "J")
-    out["energy/potential"] = (V, "J")
-    pos_v, ang_v = C.violations(model, traj.q, traj.f, data)
-    out["constraint_violation"] = (pos_v, "m")
-    out["angle_violation"] = (ang_v, "rad")
-    if N and model.n_rows:
-        rate_v = np.abs(C.constraint_rates(model, traj.q, traj.qd, traj.f, traj.fd, data)).max(axis=1)
-    else:
-        rate_v = np.zeros(N)
-    out["velocity_violation"] = (rate_v, "mixed (m/s, rad/s, m^2/s)")
-    return out
+            effort, power = R.driver_efforts(model, traj.q, traj.qd, traj.lam, traj.f, self.state)
+        out = {}
+        for d in model.drivers:
+            out[f"drivers/{d.name}/value"] = (values[:, d.column], d.unit)
+            out[f"drivers/{d.name}/target"] = (traj.f[:, d.column], d.unit)
+            if traj.lam is not None:
+                out[f"drivers/{d.name}/effort"] = (effort[:, d.column], "N m" if d.kind == "rotational" else "N")
+                out[f"drivers/{d.name}/power"] = (power[:, d.column], "W")
+        return out
+
+    def _joints(self) -> dict:
+        model, traj = self.model, self.traj
+        coordinates = C.joint_coordinates(model, traj.q, self.state)
+        reactions = R.joint_reactions(model, traj.q, traj.lam, self.state) if traj.lam is not None else {}
+        out = {}
+        for name in model.joint_names:  # a joint's datasets together
+            for key, values in coordinates.get(name, {}).items():
+                out[f"joints/{name}/{key}"] = (values, "rad" if key == "angle" else "m")
+            parts = reactions.get(name, {})
+            if "reaction" in parts:
+                out[f"joints/{name}/reaction"] = (parts["reaction"], "N")
+            if "reaction_moment" in parts:
+                out[f"joints/{name}/reaction_moment"] = (parts["reaction_moment"], "N m")
+        return out
+
+    def _energy(self) -> dict:
+        T, V = energies(self.model, self.traj.q, self.traj.qd, self.gravity, self.state)
+        return {"energy/kinetic": (T, "J"), "energy/potential": (V, "J")}
+
+    def _violations(self) -> dict:
+        model, traj = self.model, self.traj
+        pos_v, ang_v = C.violations(model, traj.q, traj.f, self.state)
+        if len(traj) and model.n_rows:
+            rate_v = np.abs(C.constraint_rates(model, traj.q, traj.qd, traj.f, traj.fd, self.state)).max(axis=1)
+        else:
+            rate_v = np.zeros(len(traj))
+        return {"constraint_violation": (pos_v, "m"), "angle_violation": (ang_v, "rad"),
+                "velocity_violation": (rate_v, "mixed (m/s, rad/s, m^2/s)")}
