@@ -337,3 +337,71 @@ def test_the_fitted_file_is_drawn_at_its_reference_pose_not_at_t0(tmp_path):
     (ax, ay), (px, py) = points["crank_axle"], points["crank_pin"]
     assert py == pytest.approx(ay, abs=1e-9) and ax - px == pytest.approx(crank, abs=1e-9)
     assert_points_agree_with_lengths(yaml.safe_load(out.read_text()), tol=1e-9)
+
+
+# ------------------------------------------------------------------------------ the conditioning's least value
+@pytest.mark.parametrize("file, sets", [
+    ("theo_jansen.yaml", ()),
+    ("horse_leg.yaml", ()),
+    ("klann.yaml", ()),
+    ("fourbar_crank_rocker.yaml", ()),
+    ("fourbar_crank_rocker.yaml", (("bodies.crank.length", 0.2499),)),  # within 0.1 mm of the change point
+    ("fourbar_crank_rocker.yaml", (("bodies.crank.length", 0.24),)),
+    ("slider_crank.yaml", ()),
+])
+def test_the_least_conditioning_is_the_minimum_over_every_sample_to_the_bit(file, sets):
+    """`least_conditioning` computes the singular values of a few poses and bounds the others
+    (Weyl): its answer must be exactly min(conditioning_of), also near a toggle, where the bound
+    clears few samples, and on a run that stops there."""
+    path = ROOT / "mechanisms" / file
+    request = RunRequest(read_text(path), str(path), 0, "x", RunOptions(dt=0.001),
+                         tuple(Override(p, v) for p, v in sets))
+    outcome = execute(request)
+    assert len(outcome.trajectory) > 100
+    every = F.conditioning_of(outcome.model, outcome.trajectory)
+    assert F.least_conditioning(outcome.model, outcome.trajectory) == float(np.min(every))
+
+
+# ------------------------------------------------------------------------------ a generation batched
+JANSEN_FIVE = """schema_version: 1
+run: {dt: 0.02}
+parameters:
+  bodies.crank.length: [12.0, 18.75]
+  bodies.bar_j.length: [40.0, 62.5]
+  bodies.bar_k.length: [49.5, 77.4]
+  bodies.bar_c.length: [31.4, 49.1]
+  bodies.bar_f.length: [31.5, 49.25]
+constraints: {conditioning: 1.0e-4}
+targets:
+  - {name: stride, metric: stride_length, value: 0.068, tolerance: 0.001}
+  - {name: lift, metric: step_height, min: 0.02}
+"""
+
+
+def test_a_generation_evaluated_batched_equals_its_candidates_one_by_one(tmp_path, monkeypatch):
+    """One DE generation's worth of candidates over the bounds (some lock up, some do not assemble,
+    some turn): `evaluate_many` solves their runs in one closed-form call, and every candidate is
+    the one `evaluate` gives alone, to the bit: cost, residuals, violation and its reasons, and the
+    conditioning."""
+    from horseleg_cli.core import constructive
+
+    t = tmp_path / "t.yaml"
+    t.write_text(JANSEN_FIVE)
+    plan = F.plan_fit(read_text(JANSEN), str(JANSEN), load_targets(t))
+    x = np.array([p.start for p in plan.free])
+    lo, hi = np.array([p.low for p in plan.free]), np.array([p.high for p in plan.free])
+    objective = F.make_objective(plan, x, (0, 1, 2, 3, 4), (0, 1), 0.02, 1.0e-4, True)
+    zs = [x] + [lo + u * (hi - lo) for u in np.random.default_rng(5).uniform(size=(44, 5))]
+    one = [objective.evaluate(z) for z in zs]
+    sets = []
+    real = constructive.solve_runs
+    monkeypatch.setattr(constructive, "solve_runs", lambda d, models, *a, **k: sets.append(len(models))
+                        or real(d, models, *a, **k))
+    many = objective.evaluate_many(zs)
+    assert max(sets) >= 10  # the candidates that assemble were solved together
+    kinds = {r[0] for c in one for r in c.reasons}
+    assert {"assembly", "cycle"} <= kinds and sum(c.feasible for c in one) >= 5
+    for a, b in zip(one, many, strict=True):
+        assert (a.cost, a.violation, a.reasons) == (b.cost, b.violation, b.reasons)
+        assert np.array_equal(a.residuals, b.residuals)
+        assert a.conditioning == b.conditioning or (np.isnan(a.conditioning) and np.isnan(b.conditioning))

@@ -53,7 +53,7 @@ from horseleg_cli.core.workspace import Workspace
 from horseleg_cli.errors import FitInterrupted, HorselegError, ModelError, SpecError
 from horseleg_cli.model.compile import compile_model
 from horseleg_cli.simulation import budget
-from horseleg_cli.simulation.run import RunOptions, RunRequest, execute
+from horseleg_cli.simulation.run import RunOptions, RunRequest, execute, solve_alike
 from horseleg_cli.simulation.sweep import without_samples
 from horseleg_cli.spec import targets as T
 from horseleg_cli.spec.load import Override, parse_spec, suggest, validate_data
@@ -225,7 +225,7 @@ class Candidate:
     violation: float
     reasons: tuple[tuple[str, str], ...] = ()  # (kind, text); kinds: VIOLATIONS
     conditioning: float = math.nan  # the smallest over the constraint runs that finished
-    typical: float = math.nan  # the median over every sample the constraint runs computed
+    typical: float = math.nan  # the median over every sample the constraint runs computed (the start's)
 
     def missed(self, *kinds: str) -> list[str]:
         return [text for kind, text in self.reasons if kind in kinds]
@@ -275,35 +275,63 @@ class Objective:
         return tuple(out)
 
     def evaluate(self, z: Sequence[float]) -> Candidate:
+        return self.evaluate_many([z])[0]
+
+    def evaluate_many(self, zs: Sequence[Sequence[float]]) -> list[Candidate]:
+        """The candidates `zs`, their runs' kinematic solves in one closed-form call where their
+        models decompose alike (`simulation.run.solve_alike`: one topology, other lengths): a
+        generation of differential evolution, or the probes of a finite-difference Jacobian, is
+        one vectorised solve over (candidates x samples). Each candidate's numbers are those it
+        gets evaluated alone."""
+        runs = [self._runs(z) for z in zs]
+        pairs = [(request, ws) for rs in runs for request, ws in rs if isinstance(ws, Workspace)]
+        solved = iter(solve_alike(pairs))
+        return [self._candidate([(request, ws, next(solved) if isinstance(ws, Workspace) else None)
+                                 for request, ws in rs]) for rs in runs]
+
+    def _runs(self, z: Sequence[float]) -> list[tuple[RunRequest, Workspace | HorselegError]]:
+        """The candidate's run requests, each with its model's workspace (or the error compiling it
+        gave): the parsed file, copied, compiled and given a workspace per distinct set of
+        overrides, so the runs at the driver levels share one (as a sweep group's do)."""
         overrides = self.overrides(z)
-        workspaces: dict[str, Any] = {}  # dropped with the candidate, its models with them
-        runs: list[RunData] = []
-        conditioning: dict[int, float] = {}
-        samples: list[np.ndarray] = []
-        for k, template in enumerate(self.requests):
+        workspaces: dict[str, Workspace | HorselegError] = {}
+        out = []
+        for template in self.requests:
             request = dataclasses.replace(template, overrides=(*overrides, *template.overrides))
             key = repr(template.overrides)
-            if key not in workspaces:  # the parsed file, copied, compiled and given a workspace, per distinct
-                try:  # set of overrides: the runs at the driver levels share them (as a sweep group does)
+            if key not in workspaces:
+                try:
                     model = compile_model(validate_data(copy.deepcopy(self.data), self.smap, self.text, self.file,
                                                         request.overrides))
                     workspaces[key] = Workspace(model)
                 except HorselegError as exc:
                     workspaces[key] = exc
-            workspace = workspaces[key]
+            out.append((request, workspaces[key]))
+        return out
+
+    def _candidate(self, runs_of: Sequence[tuple[RunRequest, Workspace | HorselegError, Any]]) -> Candidate:
+        """One candidate from its runs: each run executed (from its solve, when it has one), then
+        the targets and the constraints evaluated."""
+        runs: list[RunData] = []
+        conditioning: dict[int, float] = {}
+        samples: list[np.ndarray] = []
+        for k, (request, workspace, solved) in enumerate(runs_of):
             if isinstance(workspace, HorselegError):
                 runs.append(RunData.from_record(_error(request, workspace)))
                 continue
             try:  # a stop signal stops the search (KeyboardInterrupt), never ends one run of it
-                outcome = execute(request, workspace=workspace, keep_stopped=False, lazy=True)
+                outcome = execute(request, workspace=workspace, keep_stopped=False, lazy=True, solved=solved)
             except HorselegError as exc:
                 runs.append(RunData.from_record(_error(request, exc)))
                 continue
             runs.append(RunData.from_record(outcome.record))
             if self.measure and k in self.constraint_runs and len(outcome.trajectory):
-                samples.append(conditioning_of(outcome.model, outcome.trajectory))
-                if outcome.status == "ok":
-                    conditioning[k] = float(np.min(samples[-1]))
+                if self.floor is None:  # the start's objective, whose median makes a relative floor
+                    samples.append(conditioning_of(outcome.model, outcome.trajectory))
+                    if outcome.status == "ok":
+                        conditioning[k] = float(np.min(samples[-1]))
+                elif outcome.status == "ok":  # (a run that stops misses the constraints already)
+                    conditioning[k] = least_conditioning(outcome.model, outcome.trajectory)
         evaluations = self.plan.evaluate(runs[: len(self.plan.requests)])
         violation, reasons = self._violation(runs, conditioning)
         cmin = min(conditioning.values()) if conditioning else math.nan
@@ -372,15 +400,81 @@ def conditioning_of(model, traj) -> np.ndarray:
     and columns in metres, as the lock-up test scales them) at each sample of a run. It falls to 0
     at a toggle (a dead point of the driven mechanism); for a crank-rocker it is roughly
     proportional to the sine of the transmission angle."""
+    if len(traj) == 0 or model.n_rows == 0:
+        return np.full(len(traj), np.nan)
+    s = np.linalg.svd(_scaled_jacobian(model, traj), compute_uv=False)
+    return s[:, -1] / s[:, 0]
+
+
+ANCHOR_SPACINGS = (64, 16, 4, 1)  # the poses `least_conditioning` looks at, coarse to fine
+
+
+def least_conditioning(model, traj) -> float:
+    """min(conditioning_of(model, traj)), the same number, from the singular values of far fewer
+    poses, by branch and bound. Weyl's inequality bounds how far a singular value moves with the
+    matrix, |sigma_i(J) - sigma_i(J_a)| <= ||J - J_a||_F, so a sample's conditioning is at least
+    (sigma_min(J_a) - d) / (sigma_max(J_a) + d), d the distance of its Jacobian from that of a pose
+    J_a whose singular values are known. The singular values are taken at every 64th sample, then
+    at every 16th, 4th and each sample only near the samples whose bound does not clear the least
+    value found so far. Over a fit's run of 1 ms steps the Jacobian moves little from sample to
+    sample (Jansen's leg: 1e-5 against a sigma_min of 2e-4), and most samples are cleared at once;
+    the Jacobians are evaluated a chunk of samples at a time and kept only for the samples left open
+    (a run's Jacobians are megabytes, and on first touch fresh pages cost more than the arithmetic)."""
+    n = len(traj)
+    if n == 0 or model.n_rows == 0:
+        return math.nan
+    least = math.inf
+    smin, smax = np.full(n, np.nan), np.full(n, np.nan)  # of the samples whose singular values are known
+    anchor_J = np.empty((n, model.n_rows, model.n_coords))  # their Jacobians (only their pages are touched)
+
+    def anchors(idx: np.ndarray) -> None:
+        nonlocal least
+        new = np.unique(idx[np.isnan(smin[idx])])
+        if len(new):
+            J = anchor_J[new] = _scaled_jacobian(model, traj, new)
+            sv = np.linalg.svd(J, compute_uv=False)
+            smin[new], smax[new] = sv[:, -1], sv[:, 0]
+            least = min(least, float(np.min(sv[:, -1] / sv[:, 0])))
+
+    def open_after(idx: np.ndarray, J: np.ndarray, spacing: int) -> np.ndarray:
+        """Which of the samples `idx` (Jacobians J) the bound from their nearest anchor at
+        `spacing` does not clear (the anchors' own values taken first)."""
+        a = np.minimum(np.rint(idx / spacing).astype(int) * spacing, n - 1)
+        anchors(a)
+        D = J - anchor_J[a]
+        d = np.sqrt(np.einsum("bij,bij->b", D, D))
+        bound = (smin[a] - d) / (smax[a] + d) * (1.0 - 1e-12)  # (a margin for the bound's own round-off)
+        return (bound < least) & np.isnan(smin[idx])
+
+    first, *finer = ANCHOR_SPACINGS
+    anchors(np.minimum(np.arange(0, n + first, first), n - 1))
+    kept_idx, kept_J = [], []
+    for k in range(0, n, 512):
+        idx = np.arange(k, min(k + 512, n))
+        J = _scaled_jacobian(model, traj, idx)
+        keep = open_after(idx, J, first)
+        kept_idx.append(idx[keep])
+        kept_J.append(J[keep])
+    idx, J = np.concatenate(kept_idx), np.concatenate(kept_J)
+    for spacing in finer:
+        if not len(idx):
+            break
+        keep = open_after(idx, J, spacing)
+        idx, J = idx[keep], J[keep]
+    return least
+
+
+def _scaled_jacobian(model, traj, samples: np.ndarray | None = None) -> np.ndarray:
+    """The constraint Jacobian of the samples (all of them, or those indexed), rows and columns
+    scaled as the lock-up test scales them."""
     from horseleg_cli.core import constraints as C
     from horseleg_cli.core.jacobian import column_scale, row_scales
 
-    if len(traj) == 0 or model.n_rows == 0:
-        return np.full(len(traj), np.nan)
-    J = C.jacobian(model, traj.q)
-    rows = row_scales(model, traj.f)  # distance rows are scaled by the driver's length, sample by sample
-    s = np.linalg.svd(rows[:, :, None] * J * column_scale(model)[None, None, :], compute_uv=False)
-    return s[:, -1] / s[:, 0]
+    q, f = (traj.q, traj.f) if samples is None else (traj.q[samples], traj.f[samples])
+    J = C.jacobian(model, q)
+    J *= row_scales(model, f)[:, :, None]  # distance rows are scaled by the driver's length, sample by sample
+    J *= column_scale(model)[None, None, :]
+    return J
 
 
 def subplan(plan: CheckPlan, targets: Sequence[int], dt: float | None) -> CheckPlan:
@@ -436,7 +530,7 @@ class _PolishDone(Exception):
 
 
 def _evaluate_chunk(objective: Objective, zs: Sequence[np.ndarray]) -> list[Candidate]:
-    return [objective.evaluate(z) for z in zs]
+    return objective.evaluate_many(zs)
 
 
 def _evaluate_on_dask(objective: Objective, zs: Sequence[np.ndarray], limits: budget.Budget) -> list[Candidate]:
@@ -445,11 +539,11 @@ def _evaluate_on_dask(objective: Objective, zs: Sequence[np.ndarray], limits: bu
 
 
 def _evaluate_job(request: tuple[int, Objective, Sequence[np.ndarray]]) -> Iterator[tuple[int, Candidate]]:
-    """A chunk of candidates in a worker process (`simulation.pool`): (their index in the batch,
-    candidate), each as soon as it is evaluated."""
+    """A chunk of candidates in a worker process (`simulation.pool`), solved together: (their index
+    in the batch, candidate)."""
     first, objective, zs = request
-    for k, z in enumerate(zs):
-        yield first + k, objective.evaluate(z)
+    for k, c in enumerate(objective.evaluate_many(zs)):
+        yield first + k, c
 
 
 def _lost_candidates(request, received: int, status: str, message: str) -> list:

@@ -31,7 +31,7 @@ from horseleg_cli.spec.load import LoadedSpec, Override, parse_spec, suggest
 from horseleg_cli.spec.settings import RunOptions
 
 __all__ = ["RunOptions", "RunOutcome", "RunRequest", "assemble", "datasets", "execute", "period_of",
-           "resolve_drivers", "RunDatasets", "solve_together", "stored"]
+           "resolve_drivers", "RunDatasets", "solve_alike", "solve_together", "stored"]
 
 
 @dataclass(frozen=True)
@@ -243,50 +243,68 @@ def _grid(model: Model, request: RunRequest) -> _Grid:
 
 def solve_together(requests: Sequence[RunRequest]
                    ) -> tuple[dict[int, Trajectory | NumericalError], dict[tuple, Workspace]]:
-    """The kinematic solves of a sweep group's runs in one vectorised call (`constructive.solve_runs`):
-    the runs whose kinematic or inverse analysis the closed-form solver takes, with one
-    decomposition (the same steps and branches: models of one topology with other lengths, or one
-    model with other driver settings), over one time grid of at most `SEGMENT` samples, each from its
-    model's assembly and its drivers' continuation to t = 0 (in closed form: `start_angles`).
-    Returns ({request index: its trajectory, or the error it stops with}, {overrides: the workspace
-    of their model}, which the group's runs go on with). A run left out (another grid, solver or
-    decomposition, a failure before its first sample, an error of its request) is solved by
-    `execute` alone, which then reports what went wrong."""
+    """The kinematic solves of a sweep group's runs in one vectorised call (`solve_alike`), each
+    request's model compiled once per distinct set of overrides. Returns ({request index: its
+    trajectory, or the error it stops with}, {overrides: the workspace of their model}, which the
+    group's runs go on with). A run left out (another grid, solver or decomposition, a failure
+    before its first sample, an error of its request) is solved by `execute` alone, which then
+    reports what went wrong."""
+    workspaces: dict[tuple, Workspace] = {}
+    runs = []
+    for request in requests:
+        key = request.overrides
+        try:
+            if key not in workspaces:
+                workspaces[key] = Workspace(compile_model(parse_spec(request.text, request.file, key)))
+        except HorselegError:  # this run's own failure, which it reports alone
+            continue
+        runs.append((request, workspaces[key]))
+    solved = solve_alike(runs)
+    return {req.index: r for (req, _), r in zip(runs, solved, strict=True) if r is not None}, workspaces
+
+
+def solve_alike(runs: Sequence[tuple[RunRequest, Workspace]]) -> list[Trajectory | NumericalError | None]:
+    """The kinematic solves of several runs, each a request with its model's workspace, in one
+    closed-form call (`constructive.solve_runs`): the runs whose kinematic or inverse analysis the
+    closed-form solver takes, with one decomposition (the same steps and branches: models of one
+    topology with other lengths, or one model with other driver settings; the first such run
+    decides), over one time grid of at most `SEGMENT` samples, each from its model's assembly and
+    its drivers' continuation to t = 0 (in closed form: `start_angles`). The runs of a sweep group
+    and the candidates of a fit's generation are solved so. Per run its trajectory, the error it
+    stops with, or None: left out, for `execute` to solve alone (and to report what went wrong)."""
     from horseleg_cli.core.constructive import solve_runs, start_angles
 
-    workspaces: dict[tuple, Workspace] = {}
     chosen, grids, starts, assembled = [], [], [], {}
     with _quiet_numerics():
-        for request in requests:
-            key = request.overrides
+        for k, (request, ws) in enumerate(runs):
             try:
-                if key not in workspaces:
-                    workspaces[key] = Workspace(compile_model(parse_spec(request.text, request.file, key)))
-                ws = workspaces[key]
                 model, d = ws.model, ws.decomposition
                 grid = _grid(model, request)
                 if (grid.analysis == "dynamic" or len(grid.times) > SEGMENT
                         or K.kinematic_method(model, ws, grid.merged.kinematics)[0] != "constructive"
                         or not d.decomposable or (grids and not _alike(d, grid, chosen[0][1].decomposition, grids[0]))):
                     continue
-                if key not in assembled:  # the file's own check: it assembles, and not at a toggle
-                    assembled[key] = assemble(model, request.file, workspace=ws)
+                if id(ws) not in assembled:  # the file's own check: it assembles, and not at a toggle
+                    assembled[id(ws)] = assemble(model, request.file, workspace=ws)
                 # the body angles at t = 0, continued from the reference pose in the steps Newton's
                 # continuation takes, in closed form (None: within one step, so within half a turn)
                 a0 = start_angles(d, [model], grid.functions.evaluate(float(grid.times[0]))[0][0])
             except HorselegError:  # this run's own failure, which it reports alone
                 continue
-            chosen.append((request, ws))
+            chosen.append((k, ws))
             grids.append(grid)
             starts.append(np.zeros(d.n_bodies) if a0 is None else a0[0])
+        out: list[Trajectory | NumericalError | None] = [None] * len(runs)
         if len(chosen) < 2:
-            return {}, workspaces
+            return out
         first = chosen[0][1]
         gravity = np.array([g.merged.gravity for g in grids]) if grids[0].analysis == "inverse" else None
         results = solve_runs(first.decomposition, [ws.model for _, ws in chosen], grids[0].times,
                              [g.functions for g in grids], angles=np.stack(starts), gravity=gravity,
                              workspaces=[ws for _, ws in chosen])
-    return {req.index: r for (req, _), r in zip(chosen, results, strict=True)}, workspaces
+    for (k, _), r in zip(chosen, results, strict=True):
+        out[k] = r
+    return out
 
 
 def _alike(d, grid: _Grid, d0, grid0: _Grid) -> bool:
