@@ -80,11 +80,11 @@ targets:
     return work / "start.yaml", work / "t.yaml"
 
 
-def foot_path(file: Path, work: Path) -> np.ndarray:
+def foot_path(file: Path) -> np.ndarray:
+    """The foot's positions over the file's own run (m)."""
     import horseleg_cli as hl
 
-    run = hl.simulate(file).runs[0]
-    return run.point("foot") if hasattr(run, "point") else run["points/foot/position"]
+    return hl.simulate(file).point("foot").position
 
 
 def timed_fit(args: list[str], repeat: int) -> dict:
@@ -148,8 +148,8 @@ def main() -> None:
         log("1. Jansen's five bars, default search settings")
         fitted = work / "fitted.yaml"
         r = timed_fit([str(start), "--targets", str(targets), "-o", str(fitted), "--jobs", str(a.jobs)], repeat)
-        true = foot_path(JANSEN, work)
-        before, after = foot_path(start, work), foot_path(fitted, work)
+        true = foot_path(JANSEN)
+        before, after = foot_path(start), foot_path(fitted)
         rep = r["report"]
         print("\n## 1. Jansen's five bars from a 10 % error, default search settings, "
               f"`--jobs {a.jobs}`\n")

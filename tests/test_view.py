@@ -189,16 +189,15 @@ def _without_data(text: str) -> str:
 
 
 def test_the_gallery_has_a_page_per_mechanism_made_by_this_template():
-    assert [p.parent.name for p in GALLERY] == ["fourbar_crank_rocker", "horse_leg", "horse_leg_gait", "klann",
-                                                 "slider_crank", "theo_jansen"]
+    shipped = sorted(p.stem for p in (Path(__file__).resolve().parents[1] / "mechanisms").glob("*.yaml"))
+    assert [p.parent.name for p in GALLERY] == shipped
     assert sum(p.stat().st_size for p in GALLERY) < 3_000_000
     template = _without_data(view.page({}))
     for p in GALLERY:  # `make figures` was rerun after the template last changed
         assert _without_data(p.read_text(encoding="utf-8")) == template, p
     runs = {p.parent.name: len(json.loads(re.search(r'id="horseleg-data">(.*?)</script>', p.read_text(), re.S)
                                           .group(1))["runs"]) for p in GALLERY}
-    assert runs == {"fourbar_crank_rocker": 1, "horse_leg": 3, "horse_leg_gait": 3, "klann": 1, "slider_crank": 1,
-                    "theo_jansen": 1}
+    assert runs == {name: 3 if name.startswith("horse_leg") else 1 for name in shipped}  # the horse legs' L3 levels
 
 
 # ------------------------------------------------------------------------------ the command, the API
