@@ -359,7 +359,12 @@ def test_the_least_conditioning_is_the_minimum_over_every_sample_to_the_bit(file
     outcome = execute(request)
     assert len(outcome.trajectory) > 100
     every = F.conditioning_of(outcome.model, outcome.trajectory)
-    assert F.least_conditioning(outcome.model, outcome.trajectory) == float(np.min(every))
+    least = float(np.min(every))
+    assert F.least_conditioning(outcome.model, outcome.trajectory) == least
+    # with a floor: the same number below it; above it, a sample's value that clears it
+    for floor in (0.5 * least, least, 2.0 * least, float(np.median(every))):
+        got = F.least_conditioning(outcome.model, outcome.trajectory, floor)
+        assert got == least if least < floor else (got >= floor and got in every)
 
 
 # ------------------------------------------------------------------------------ a generation batched

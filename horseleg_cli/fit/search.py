@@ -224,7 +224,8 @@ class Candidate:
     residuals: np.ndarray
     violation: float
     reasons: tuple[tuple[str, str], ...] = ()  # (kind, text); kinds: VIOLATIONS
-    conditioning: float = math.nan  # the smallest over the constraint runs that finished
+    conditioning: float = math.nan  # the smallest over the constraint runs that finished (during a search,
+    # exact only below the floor: above it, a value at or above the floor; `Objective.exact`)
     typical: float = math.nan  # the median over every sample the constraint runs computed (the start's)
 
     def missed(self, *kinds: str) -> list[str]:
@@ -262,6 +263,7 @@ class Objective:
     measure: bool  # compute the conditioning of the constraint runs
     above: tuple[tuple[str, ...], str | None, float] | None  # points, reference point, margin in m
     size: float
+    exact: bool = False  # the least conditioning itself, not only whether it clears the floor (a report)
 
     def full(self, z: Sequence[float]) -> np.ndarray:
         x = self.base.copy()
@@ -331,7 +333,8 @@ class Objective:
                     if outcome.status == "ok":
                         conditioning[k] = float(np.min(samples[-1]))
                 elif outcome.status == "ok":  # (a run that stops misses the constraints already)
-                    conditioning[k] = least_conditioning(outcome.model, outcome.trajectory)
+                    conditioning[k] = least_conditioning(outcome.model, outcome.trajectory,
+                                                         None if self.exact else self.floor)
         evaluations = self.plan.evaluate(runs[: len(self.plan.requests)])
         violation, reasons = self._violation(runs, conditioning)
         cmin = min(conditioning.values()) if conditioning else math.nan
@@ -409,9 +412,10 @@ def conditioning_of(model, traj) -> np.ndarray:
 ANCHOR_SPACINGS = (64, 16, 4, 1)  # the poses `least_conditioning` looks at, coarse to fine
 
 
-def least_conditioning(model, traj) -> float:
+def least_conditioning(model, traj, floor: float | None = None) -> float:
     """min(conditioning_of(model, traj)), the same number, from the singular values of far fewer
-    poses, by branch and bound. Weyl's inequality bounds how far a singular value moves with the
+    poses, by branch and bound; with a `floor`, that number where it is below the floor, and
+    otherwise some sample's value at or above it (all a search needs to know). Weyl's inequality bounds how far a singular value moves with the
     matrix, |sigma_i(J) - sigma_i(J_a)| <= ||J - J_a||_F, so a sample's conditioning is at least
     (sigma_min(J_a) - d) / (sigma_max(J_a) + d), d the distance of its Jacobian from that of a pose
     J_a whose singular values are known. The singular values are taken at every 64th sample, then
@@ -444,7 +448,7 @@ def least_conditioning(model, traj) -> float:
         D = J - anchor_J[a]
         d = np.sqrt(np.einsum("bij,bij->b", D, D))
         bound = (smin[a] - d) / (smax[a] + d) * (1.0 - 1e-12)  # (a margin for the bound's own round-off)
-        return (bound < least) & np.isnan(smin[idx])
+        return (bound < (least if floor is None else min(least, floor))) & np.isnan(smin[idx])
 
     first, *finer = ANCHOR_SPACINGS
     anchors(np.minimum(np.arange(0, n + first, first), n - 1))
@@ -1078,7 +1082,8 @@ def report_fitted(plan: FitPlan, outcome: FitOutcome, body: str, name: str) -> t
         raise KeyboardInterrupt
     evaluations = report.evaluations
     x = np.array([outcome.values[p.path] for p in plan.free])
-    objective = make_objective(plan, x, (), (), None, outcome.floor, plan.constraints.conditioning is not None)
+    objective = dataclasses.replace(make_objective(plan, x, (), (), None, outcome.floor,
+                                                   plan.constraints.conditioning is not None), exact=True)
     final = objective.evaluate(np.zeros(0))
     return evaluations, constraint_rows(plan, objective, final)
 
