@@ -30,7 +30,6 @@ sys.path.insert(0, str(ROOT))
 
 import horseleg_cli as hl  # noqa: E402
 
-KINDS = ("mechanism", "trajectory", "kinematics", "torque", "loops", "metrics")
 L3_LEVELS = {"drivers": {"L3": "min,avg,max"}, "analysis": "inverse"}
 INVERSE = {"analysis": "inverse"}
 
@@ -72,14 +71,16 @@ def commands(name: str, mechanism: str, command: str, keywords: dict, gif_run: s
 
 
 def run_entry(mechanism: str, command: str, keywords: dict, gif_run: str | None, results: Path,
-              folder: Path) -> None:
-    """The entry's API calls: its run or sweep into `results`, then its figures into `folder`."""
+              folder: Path) -> list[str]:
+    """The entry's API calls: its run or sweep into `results`, then its figures into `folder`.
+    Returns the kinds drawn, in the order `plot` drew them."""
     run = hl.sweep if command == "sweep" else hl.simulate
     run(ROOT / mechanism, **keywords, output=results, force=True)
-    hl.plot(results, "all", folder, force=True)
+    kinds = [f["kind"] for f in hl.plot(results, "all", folder, force=True)["files"]]
     if gif_run is not None:
         hl.animate(results, folder / "cycle.gif", run=gif_run, force=True)
     hl.view(results, folder / "view.html", force=True)
+    return kinds
 
 
 def make(entry, output: Path, scratch: Path) -> list[str]:
@@ -90,13 +91,12 @@ def make(entry, output: Path, scratch: Path) -> list[str]:
         shutil.rmtree(folder)  # no stale figure of a kind that no longer applies
     folder.parent.mkdir(parents=True, exist_ok=True)
     cmds = commands(name, mechanism, command, keywords, gif_run, rel)
-    run_entry(mechanism, command, keywords, gif_run, scratch / f"{name}.h5", folder)
+    kinds = run_entry(mechanism, command, keywords, gif_run, scratch / f"{name}.h5", folder)
     for cmd in cmds:
         print("horseleg", shlex.join(cmd), flush=True)
     lines = [f"## {name}", "", "```sh", *(f"horseleg {shlex.join(c)}" for c in cmds), "```", ""]
-    for kind in KINDS:
-        if (folder / f"{kind}.png").exists():
-            lines += [f"![{name} {kind}]({name}/{kind}.png)", ""]
+    for kind in kinds:
+        lines += [f"![{name} {kind}]({name}/{kind}.png)", ""]
     if (folder / "cycle.gif").exists():
         lines += [f"![{name}, one crank cycle]({name}/cycle.gif)", ""]
     if (folder / "view.html").exists():
