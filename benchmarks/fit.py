@@ -43,7 +43,7 @@ from pathlib import Path  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-from _common import MECH, ROOT, interleaved, machine_info, table  # noqa: E402
+from _common import MECH, interleaved, machine_info, table  # noqa: E402
 
 HORSELEG = str(Path(sys.executable).with_name("horseleg"))
 JANSEN = MECH / "theo_jansen.yaml"
@@ -68,7 +68,8 @@ def jansen_problem(work: Path) -> tuple[Path, Path]:
         text, n = re.subn(rf"(\n  {name}:.*length: ){v}", lambda m, new=new: m.group(1) + f"{new:.4f}", text, count=1)
         assert n == 1, name
     (work / "start.yaml").write_text(text)
-    bounds = "\n".join(f"  bodies.{n}.length: [{0.8 * v:.5g}, {1.25 * v:.5g}]" for n, v in zip(BARS, start, strict=True))
+    bounds = "\n".join(f"  bodies.{n}.length: [{0.8 * v:.5g}, {1.25 * v:.5g}]"
+                       for n, v in zip(BARS, start, strict=True))
     (work / "t.yaml").write_text(f"""schema_version: 1
 parameters:
 {bounds}
@@ -154,7 +155,7 @@ def main() -> None:
         print("\n## 1. Jansen's five bars from a 10 % error, default search settings, "
               f"`--jobs {a.jobs}`\n")
         print(table(["", "value"], [
-            ["wall (median of %d)" % repeat, f"{r['wall']:.1f} s  ({', '.join(f'{w:.1f}' for w in r['walls'])})"],
+            [f"wall (median of {repeat})", f"{r['wall']:.1f} s  ({', '.join(f'{w:.1f}' for w in r['walls'])})"],
             ["CPU, both processes", f"{r['cpu']:.1f} s"],
             ["evaluations", f"{rep['evaluations']:,}"],
             ["evaluations per second (wall)", f"{rep['evaluations'] / r['wall']:.0f}"],

@@ -190,9 +190,10 @@ def where_constructive_time_goes(repeat: int) -> list[list]:
         "+ Newton's stops (branch crossing, continuation test), rotors out":
             lambda: CS.evaluate(d, geom, F, Fd, Fdd, times=times, branch_ratio=s.branch_ratio, out=block,
                                 rotor_out=rotors),
-        "the residual guard (arm table, constraint kernels)": lambda: CS._guard(model, guard, sol, 0, F, Fd, Fdd, s),
+        "the residual guard (arm table, constraint kernels)":
+            lambda: CS.residual_guard(model, guard, sol, 0, F, Fd, Fdd, s),
         "the multipliers (forces, Jacobian slots, batched transposed LU)":
-            lambda: CS._multipliers(model, ws, guard.data, sol, 0, len(times), Fd, Fdd, g, 0),
+            lambda: CS.multipliers(model, ws, guard.data, sol, 0, len(times), Fd, Fdd, g, 0),
     }
     med = interleaved(fns, repeat=repeat, min_time=0.02, clock="cpu")
     return [[k, fmt(v)] for k, v in med.items()]

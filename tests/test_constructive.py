@@ -642,7 +642,7 @@ def test_the_guard_polishes_a_pose_that_misses_newtons_tolerance():
     sol = CS.evaluate(d, CS.geometry(d, model), F, Fd, Fdd, rotor_out=rotors)
     sol.q[0, [3, 50], 1] += 1e-9  # two poses off by a nanometre
     ws.data.rotor[...] = rotors[0]
-    polished, failed = CS._guard(model, ws, sol, 0, F, Fd, Fdd, K.KinematicSettings())
+    polished, failed = CS.residual_guard(model, ws, sol, 0, F, Fd, Fdd, K.KinematicSettings())
     assert (polished, failed) == (2, None)
     assert np.abs(sol.q[0] - exact).max() <= 1e-13
 

@@ -74,7 +74,7 @@ __all__ = ["ConstructiveSolver", "Failure", "Geometry", "Solution", "evaluate", 
 
 TWO_PI = 2.0 * math.pi
 NEAR_DEAD_POINT = 8.0  # samples: where the continuation test can fire (`_continuity`)
-MULTIPLIER_CHUNK = 1024  # samples per batched LU of the multipliers (`_multipliers`)
+MULTIPLIER_CHUNK = 1024  # samples per batched LU of the multipliers (`multipliers`)
 CROSSING_SLACK = 1.05  # |D| / |D'| from both ends of a step adding up to at most this many steps: a crossing
 
 
@@ -690,7 +690,7 @@ def _continuity(block: np.ndarray, sets: slice, samples: slice, times: np.ndarra
 
 
 # --------------------------------------------------------------------------- the residual guard
-def _guard(model: Model, ws: GuardBuffers, sol: Solution, i: int, f, fd, fdd, settings: NR.KinematicSettings):
+def residual_guard(model: Model, ws: GuardBuffers, sol: Solution, i: int, f, fd, fdd, settings: NR.KinematicSettings):
     """Newton's residual guard on set i's samples before its stop, its rotors in ws.data.rotor:
     every constraint row within `settings.tolerance`, scaled as Newton scales its convergence test
     (positions in m, angles in rad, distance rows as |d| - f), from the family kernels. A sample that
@@ -725,8 +725,8 @@ def _guard(model: Model, ws: GuardBuffers, sol: Solution, i: int, f, fd, fdd, se
     return len(bad), (int(failed[0]) if failed.size else None)
 
 
-def _multipliers(model: Model, ws: Workspace, data, sol: Solution, i: int, n: int, fd, fdd, gravity,
-                 polished: int) -> np.ndarray:
+def multipliers(model: Model, ws: Workspace, data, sol: Solution, i: int, n: int, fd, fdd, gravity,
+                polished: int) -> np.ndarray:
     """Set i's multipliers of inverse dynamics at its n valid samples, Phi_q^T lambda = Q - M qdd,
     by the model's batched transposed LU (`jacobian.solve_transposed`) on the guard's Data, whose
     pose (and driver values) the guard has evaluated: the applied forces and the Jacobian come from
@@ -817,14 +817,14 @@ def solve_sets(decomposition: Decomposition, models: Sequence[Model], f, fd=None
     for i, model in enumerate(models):
         if S > 1:
             ws.data.rotor[:N] = rotors[i]
-        sol.polished[i], failed = _guard(model, ws, sol, i, f, fd, fdd, settings)
+        sol.polished[i], failed = residual_guard(model, ws, sol, i, f, fd, fdd, settings)
         if failed is not None and failed < sol.stop[i]:
             sol.stop[i] = failed
             sol.failures[i] = Failure("lockup", "newton", failed, -1, "", (), float("nan"))
         n = int(sol.stop[i])
         if gravity is not None and n:
             g = gravity[i] if np.ndim(gravity) == 2 else gravity
-            sol.lam[i, :n] = _multipliers(model, workspaces[i], ws.head(n)[0], sol, i, n, fd, fdd, g,
+            sol.lam[i, :n] = multipliers(model, workspaces[i], ws.head(n)[0], sol, i, n, fd, fdd, g,
                                           int(sol.polished[i]))
     return sol
 

@@ -415,8 +415,9 @@ ANCHOR_SPACINGS = (64, 16, 4, 1)  # the poses `least_conditioning` looks at, coa
 def least_conditioning(model, traj, floor: float | None = None) -> float:
     """min(conditioning_of(model, traj)), the same number, from the singular values of far fewer
     poses, by branch and bound; with a `floor`, that number where it is below the floor, and
-    otherwise some sample's value at or above it (all a search needs to know). Weyl's inequality bounds how far a singular value moves with the
-    matrix, |sigma_i(J) - sigma_i(J_a)| <= ||J - J_a||_F, so a sample's conditioning is at least
+    otherwise some sample's value at or above it (all a search needs to know). Weyl's inequality
+    bounds how far a singular value moves with the matrix, |sigma_i(J) - sigma_i(J_a)| <=
+    ||J - J_a||_F, so a sample's conditioning is at least
     (sigma_min(J_a) - d) / (sigma_max(J_a) + d), d the distance of its Jacobian from that of a pose
     J_a whose singular values are known. The singular values are taken at every 64th sample, then
     at every 16th, 4th and each sample only near the samples whose bound does not clear the least
