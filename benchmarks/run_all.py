@@ -4,8 +4,9 @@ Run:  .venv/bin/python benchmarks/run_all.py [--quick] [--out FILE] [--only NAME
 
 Each script runs in its own interpreter, so the BLAS thread setting of the linear-solver tables
 (OPENBLAS_NUM_THREADS=1, set before numpy loads; part 4 of that script compares it with OpenBLAS's
-default) does not leak into the others. The full set takes about 12 minutes on 2 cores (headline.py's
-100-member sweep and 10^6-step run are most of it); --quick about 4 minutes. Progress lines go to
+default) does not leak into the others. The full set takes about 20 minutes on 2 cores (headline.py's
+100-member sweep and 10^6-step run, and fit.py's three default-settings fits, are most of it); --quick
+about 6 minutes. Progress lines go to
 stderr, the report (markdown) to stdout and, with --out, to a file.
 """
 
@@ -22,6 +23,7 @@ SCRIPTS = {
     "headline": ["headline.py"],
     "linear_solvers": ["linear_solvers.py", "--threads", "1"],
     "runs": ["runs.py"],
+    "fit": ["fit.py"],
 }
 
 
