@@ -171,147 +171,210 @@ def test_base_is_valid(tmp_path, monkeypatch):
     assert (tmp_path / "out.h5").exists()
 
 
-# ------------------------------------------------------------------------------- schema problems
-def test_unknown_field_with_suggestion(tmp_path, monkeypatch):
-    text = edit(BASE, "    density: 1.0\n  coupler:", "    densty: 1.0\n  coupler:")
-    line = line_of(text, "densty")
-    expect_error(
-        tmp_path,
-        monkeypatch,
-        text,
-        SPEC,
-        ["unknown field 'densty'", "did you mean 'density'"],
-        at=f"{line}:{col_of(text, line, '1.0')}: bodies.crank.densty",
-    )
+# ------------------------------------------------------------------ one edit, one error: the table
+def line_at(needle: str, col: str | int | None = None, field: str | None = None, after: str | None = None):
+    """The location `LINE:[COL][: FIELD]` the error must name, found in the built text: LINE holds
+    `needle` (the first such line past the one holding `after`, if given); `col` is a column number
+    or the text that starts at it."""
+
+    def where(text: str) -> str:
+        line = line_of(text, needle, line_of(text, after) + 1 if after is not None else 1)
+        loc = f"{line}:"
+        if col is not None:
+            loc += str(col if isinstance(col, int) else col_of(text, line, col))
+        if field is not None:
+            loc += f": {field}"
+        return loc
+
+    return where
 
 
-def test_unknown_top_level_field(tmp_path, monkeypatch):
-    text = BASE + "end_efector: B\n"
-    line = line_of(text, "end_efector")
-    expect_error(
-        tmp_path,
-        monkeypatch,
-        text,
-        SPEC,
-        ["unknown field 'end_efector'", "did you mean 'end_effector'"],
-        at=f"{line}:",
-    )
+def line_word(prefix: str, needle: str):
+    """A key word that names a line of the built text: `prefix` and the number of the line holding `needle`."""
+    return lambda text: f"{prefix}{line_of(text, needle)}"
 
 
-def test_unknown_body_with_suggestion(tmp_path, monkeypatch):
-    text = edit(BASE, "bodies: [crank, coupler]", "bodies: [crank, couplr]")
-    line = line_of(text, "couplr")
-    expect_error(
-        tmp_path,
-        monkeypatch,
-        text,
-        SPEC,
-        ["joint 'A'", "body 'couplr'", "not in bodies", "did you mean 'coupler'"],
-        at=f"{line}:{col_of(text, line, 'couplr')}: joints.A.bodies[1]",
-    )
+def case(name, content, code, words=(), at=None, command="simulate", extra=()):
+    """A table row: the file's `content` (text, bytes, None for no file, or a function making one of
+    them), the exit code, the key words and location (each text, or a function of the built text)."""
+    return pytest.param(content, code, words, at, command, extra, id=name)
 
 
-def test_unknown_point_with_suggestion(tmp_path, monkeypatch):
-    text = edit(BASE, "    points: [Q, B]", "    points: [Q, BB]")
-    line = line_of(text, "[Q, BB]")
-    expect_error(
-        tmp_path,
-        monkeypatch,
-        text,
-        SPEC,
-        ["body 'rocker'", "point 'BB'", "not in points", "did you mean 'B'"],
-        at=f"{line}:{col_of(text, line, 'BB')}: bodies.rocker.points[1]",
-    )
+def _non_finite(field: str, value: str):
+    old = "    density: 1.0\n  rocker:" if field == "density" else "    length: 0.35\n"
+    new = old.replace("1.0" if field == "density" else "0.35", value)
+    return case(f"nan_and_infinite_values-{field}-{value}", edit(BASE, old, new), SPEC, ["finite number"],
+                at=line_at(f"{field}: {value}", value, f"bodies.coupler.{field}"))
 
 
-def test_unknown_point_in_driver(tmp_path, monkeypatch):
-    text = edit(BASE, "    pin: A", "    pin: AA")
-    line = line_of(text, "pin: AA")
-    expect_error(
-        tmp_path,
-        monkeypatch,
-        text,
-        SPEC,
-        ["driver 'crank' pin", "point 'AA'", "did you mean 'A'"],
-        at=f"{line}:{col_of(text, line, 'AA')}: drivers.crank.pin",
-    )
-
-
-@pytest.mark.parametrize(
-    "what, old, new, first_needle, key",
-    [
-        (
-            "body",
-            "  rocker:\n",
-            "  crank:\n    type: bar\n    points: [O, A]\n    density: 1.0\n  rocker:\n",
-            "  crank:",
-            "crank",
-        ),
-        (
-            "point",
-            "  B: [0.30417, 0.28428]\n",
-            "  B: [0.30417, 0.28428]\n  A: [0.2, 0.0]\n",
-            "  A: [0.10",
-            "A",
-        ),
-    ],
-)
-def test_name_defined_twice_is_a_duplicate_key_naming_both_lines(
-    tmp_path, monkeypatch, what, old, new, first_needle, key
-):
-    text = edit(BASE, old, new)
-    first = line_of(text, first_needle)
-    second = line_of(text, f"  {key}:", first + 1)
+def _defined_twice(what: str, old: str, new: str, first: str, key: str):
     section = "bodies" if what == "body" else "points"
-    expect_error(
-        tmp_path,
-        monkeypatch,
-        text,
-        SPEC,
-        [f"duplicate key '{key}'", f"in {section}", f"line {first}"],
-        at=f"{second}:3",
-    )
+    return case(f"name_defined_twice_is_a_duplicate_key_naming_both_lines-{what}", edit(BASE, old, new), SPEC,
+                [f"duplicate key '{key}'", f"in {section}", line_word("line ", first)],
+                at=line_at(f"  {key}:", 3, after=first))
 
 
-@pytest.mark.parametrize(
-    "old, new, first, second, where",
-    [
-        (
-            "units: {length: m, angle: deg, mass: kg}",
-            "units: {length: m, angle: deg, length: mm}",
-            "units:",
-            "units:",
-            "in units",
-        ),
-        (
-            "    length: 0.35\n",
-            "    length: 0.35\n    length: 0.36\n",
-            "length: 0.35",
-            "length: 0.36",
-            "in bodies.coupler",
-        ),
-        ("analysis:\n", "analysis:\n  dt: 0.02\n", "dt: 0.02", "dt: 0.01", "in analysis"),
-        (
-            "end_effector: B\n",
-            "end_effector: B\nend_effector: A\n",
-            "end_effector: B",
-            "end_effector: A",
-            "the top level",
-        ),
-    ],
-)
-def test_duplicate_key_anywhere(tmp_path, monkeypatch, old, new, first, second, where):
-    text = edit(BASE, old, new)
-    expect_error(
-        tmp_path,
-        monkeypatch,
-        text,
-        SPEC,
-        ["duplicate key", where, f"first given at line {line_of(text, first)}"],
-        at=f"{line_of(text, second)}:",
-    )
+def _duplicate_key(name: str, old: str, new: str, first: str, second: str, where: str):
+    return case(f"duplicate_key_anywhere-{name}", edit(BASE, old, new), SPEC,
+                ["duplicate key", where, line_word("first given at line ", first)], at=line_at(second))
 
 
+MID_MAPPING_CUT = "joints:\n  O: {type: revolute, bod"
+TRUNCATED_MID_MAPPING = BASE[: BASE.index(MID_MAPPING_CUT) + len(MID_MAPPING_CUT)]
+PNG_HEADER = b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\x00\x00\x00\x10\x00\x00\x00\x10\x08\x06\x00\x00\x00"
+
+CASES = [
+    # schema problems
+    case("unknown_field_with_suggestion", edit(BASE, "    density: 1.0\n  coupler:", "    densty: 1.0\n  coupler:"),
+         SPEC, ["unknown field 'densty'", "did you mean 'density'"],
+         at=line_at("densty", "1.0", "bodies.crank.densty")),
+    case("unknown_top_level_field", BASE + "end_efector: B\n",
+         SPEC, ["unknown field 'end_efector'", "did you mean 'end_effector'"], at=line_at("end_efector")),
+    case("unknown_body_with_suggestion", edit(BASE, "bodies: [crank, coupler]", "bodies: [crank, couplr]"),
+         SPEC, ["joint 'A'", "body 'couplr'", "not in bodies", "did you mean 'coupler'"],
+         at=line_at("couplr", "couplr", "joints.A.bodies[1]")),
+    case("unknown_point_with_suggestion", edit(BASE, "    points: [Q, B]", "    points: [Q, BB]"),
+         SPEC, ["body 'rocker'", "point 'BB'", "not in points", "did you mean 'B'"],
+         at=line_at("[Q, BB]", "BB", "bodies.rocker.points[1]")),
+    case("unknown_point_in_driver", edit(BASE, "    pin: A", "    pin: AA"),
+         SPEC, ["driver 'crank' pin", "point 'AA'", "did you mean 'A'"],
+         at=line_at("pin: AA", "AA", "drivers.crank.pin")),
+    _defined_twice("body", "  rocker:\n", "  crank:\n    type: bar\n    points: [O, A]\n    density: 1.0\n  rocker:\n",
+                   "  crank:", "crank"),
+    _defined_twice("point", "  B: [0.30417, 0.28428]\n", "  B: [0.30417, 0.28428]\n  A: [0.2, 0.0]\n",
+                   "  A: [0.10", "A"),
+    _duplicate_key("units", "units: {length: m, angle: deg, mass: kg}", "units: {length: m, angle: deg, length: mm}",
+                   "units:", "units:", "in units"),
+    _duplicate_key("body", "    length: 0.35\n", "    length: 0.35\n    length: 0.36\n",
+                   "length: 0.35", "length: 0.36", "in bodies.coupler"),
+    _duplicate_key("analysis", "analysis:\n", "analysis:\n  dt: 0.02\n", "dt: 0.02", "dt: 0.01", "in analysis"),
+    _duplicate_key("top_level", "end_effector: B\n", "end_effector: B\nend_effector: A\n",
+                   "end_effector: B", "end_effector: A", "the top level"),
+    case("missing_required_field", edit(BASE, "    axle: O\n", ""),
+         SPEC, ["missing required field 'axle'", "drivers.crank"], at=line_at("type: rotational")),
+    case("negative_mass", edit(BASE, "    density: 1.0\n  rocker:", "    density: -1.0\n  rocker:"),
+         SPEC, ["greater than 0", "-1.0"], at=line_at("density: -1.0", "-1.0", "bodies.coupler.density")),
+    *(_non_finite(field, value) for field, value in [
+        ("density", ".nan"), ("density", ".NaN"), ("length", ".nan"),
+        ("density", ".inf"), ("length", "-.inf"), ("density", "1e400"),
+    ]),
+    case("nan_point_coordinate", edit(BASE, "  A: [0.10, 0.0]", "  A: [.nan, 0.0]"),
+         SPEC, ["finite number", "points.A"], at=line_at(".nan")),
+    case("wrong_type_string_for_number", edit(BASE, "    length: 0.30\n", "    length: long\n"),
+         SPEC, ["valid number", "'long'"], at=line_at("length: long", "long", "bodies.rocker.length")),
+    case("wrong_type_number_for_list", edit(BASE, "ground: [O, Q]", "ground: 7"),
+         SPEC, ["ground", "list"], at=line_at("ground: 7")),
+    case("unknown_body_type", edit(BASE, "    type: bar\n    points: [Q, B]", "    type: rod\n    points: [Q, B]"),
+         SPEC, ["rod", "bar", "triangle", "rigid"], at=line_at("type: rod")),
+    case("schema_version_2", edit(BASE, "schema_version: 1", "schema_version: 2"),
+         SPEC, ["schema_version", "1", "got 2"], at="1:17"),
+    case("schema_version_missing", edit(BASE, "schema_version: 1\n", ""),
+         SPEC, ["missing required field 'schema_version'"]),
+    case("triangle_inequality", edit(JANSEN, "lengths: [41.5, 55.8, 40.1]", "lengths: [41.5, 155.8, 40.1]"),
+         SPEC, ["triangle 'upper'", "triangle inequality"], at=line_at("155.8", "[41.5", "bodies.upper.lengths")),
+    case("revolute_joint_on_a_body_that_does_not_carry_the_point",
+         edit(BASE, "bodies: [crank, coupler]", "bodies: [crank, rocker]"),
+         SPEC, ["joint 'A'", "point 'A'", "body 'rocker'", "does not carry it"],
+         at=line_at("bodies: [crank, rocker]", "rocker", "joints.A.bodies[1]")),
+    case("driver_with_both_function_and_level",
+         edit(BASE, "drivers:\n",
+              "drivers:\n" + LEVELS_DRIVER + "    level: lo\n    function: {type: constant, value: 0.3}\n"),
+         SPEC, ["either function or level", "not both"], at=line_at("level: lo", 12, "drivers.lift.level"),
+         command="validate"),
+    case("level_not_in_levels", edit(BASE, "drivers:\n", "drivers:\n" + LEVELS_DRIVER + "    level: high\n"),
+         SPEC, ["level 'high'", "not in levels", "did you mean 'hi'"],
+         at=line_at("level: high", 12, "drivers.lift.level"), command="validate"),
+    case("distance_driver_without_function_or_level", edit(BASE, "drivers:\n", "drivers:\n" + LEVELS_DRIVER),
+         SPEC, ["driver 'lift'", "needs a function or a level"], at=line_at("type: distance"), command="validate"),
+    # model problems
+    case("validate_reports_the_same_assembly_failure", edit(BASE, "    length: 0.35\n", "    length: 0.9\n"),
+         MODEL, ["does not assemble", "look at"], command="validate"),
+    # YAML problems
+    *(case(f"empty_or_comments_only-{name}", content, SPEC, ["m.yaml", "empty or only comments", "expected a mapping"])
+      for name, content in [("empty", ""), ("blank_lines", "\n\n"), ("comments", "# only a comment\n# and another\n"),
+                            ("spaces", "   \n  \n")]),
+    *(case(f"empty_document-{name}", content, SPEC, ["m.yaml", "mapping"])
+      for name, content in [("dashes", "---\n"), ("tilde", "~\n"), ("dashes_comment_dots", "--- # nothing\n...\n")]),
+    case("bad_indentation", edit(BASE, "    length: 0.30\n", "      length: 0.30\n"),
+         SPEC, ["YAML syntax error"], at=line_at("length: 0.30")),
+    case("tab_indentation", edit(BASE, "  Q: [0.40, 0.0]\n", "\tQ: [0.40, 0.0]\n"),
+         SPEC, ["YAML syntax error"], at=line_at("Q: [0.40")),
+    *(case(f"file_that_is_not_a_mapping-{name}", content, SPEC, [kind, "not a mapping"], at="1:1")
+      for name, content, kind in [("block_list", "- a\n- b\n", "a list"), ("flow_list", "[1, 2, 3]\n", "a list"),
+                                  ("number", "42\n", "a single value"), ("words", "just words\n", "a single value")]),
+    case("truncated_mid_mapping_reports_end_of_stream", TRUNCATED_MID_MAPPING,
+         SPEC, ["YAML syntax error", "stream end"], at=lambda text: f"{len(text.splitlines())}:"),
+    case("control_character", edit(BASE, "name: fourbar", "name: four\x07bar"),
+         SPEC, ["not a readable YAML text", "#x0007"]),
+    case("merge_keys_rejected",
+         edit(BASE, "units: {length: m, angle: deg, mass: kg}", "u: &u {length: m}\nunits: {<<: *u}"),
+         SPEC, ["merge keys"], at=line_at("units:")),
+    case("undefined_alias", edit(BASE, "    length: 0.30\n", "    length: *nope\n"),
+         SPEC, ["undefined alias"], at=line_at("*nope")),
+    case("non_plain_mapping_key", edit(BASE, "  Q: [0.40, 0.0]\n", "  ? [1, 2]\n  : [0.40, 0.0]\n"),
+         SPEC, ["plain names"], at=line_at("? [1, 2]")),
+    case("unknown_yaml_tag", edit(BASE, "name: fourbar", "name: !foo x"), SPEC, ["tag"], at="2:"),
+    case("bad_explicit_tag_value", edit(BASE, "    length: 0.30\n", "    length: !!int x\n"),
+         SPEC, [], at=line_at("!!int")),
+    case("recursive_alias", BASE + "description: &a [*a]\n", SPEC, []),
+    case("deeply_nested_value", BASE + "description: " + "[" * 2000 + "]" * 2000 + "\n", SPEC, []),
+    # file problems
+    case("binary_garbage", lambda: bytes(range(256)) * 3 + os.urandom(200), FILE, ["m.yaml", "binary"]),
+    case("png_header", lambda: PNG_HEADER + os.urandom(64), FILE, ["m.yaml", "binary"]),
+    case("random_bytes_without_nul", lambda: bytes(b for b in os.urandom(600) if b) + b"\xff\xfe",
+         FILE, ["m.yaml", "not UTF-8"]),
+    case("missing_file", None, FILE, ["m.yaml", "no such file"]),
+    case("missing_file_validate", None, FILE, ["m.yaml", "no such file"], command="validate"),
+    # --set / --driver
+    case("set_without_equals", BASE, SPEC, ["'bodies.crank.length'", "PATH=VALUE"],
+         extra=["--set", "bodies.crank.length"]),
+    *(case(f"bad_set_value_is_a_schema_error-{value}", BASE, SPEC, [*words, "bodies.crank.length"],
+           extra=["--set", f"bodies.crank.length={value}"])
+      for value, words in [("-0.2", ["greater than 0"]), ("abc", ["valid number", "'abc'"]),
+                           (".nan", ["finite number"])]),
+    case("set_value_that_breaks_assembly", BASE, MODEL, ["does not assemble"],
+         extra=["--set", "bodies.coupler.length=0.9"]),
+    case("set_value_validate", BASE, SPEC, ["schema_version", "got 2"], command="validate",
+         extra=["--set", "schema_version=2"]),
+    *(case(f"bad_driver_values-{setting}", BASE, SPEC, words, extra=["--driver", setting]) for setting, words in [
+        ("crank", ["'crank'", "NAME=VALUE"]),
+        ("crnk=1", ["no driver named 'crnk'", "did you mean 'crank'", "drivers: crank"]),
+        ("crank=fast", ["driver 'crank'", "'fast'", "neither a number nor a level", "none declared"]),
+        ("=3", ["no driver named ''"]),
+    ]),
+    case("driver_value_nan", BASE, SPEC, ["crank"], extra=["--driver", "crank=nan"]),
+    case("driver_value_inf", BASE, SPEC, ["crank"], extra=["--driver", "crank=inf"]),
+    # messages that guide
+    case("unknown_function_type_lists_the_types", edit(BASE, "function: {type: linear,", "function: {type: lineer,"),
+         SPEC, ["unknown function type 'lineer'", "constant, linear, harmonic, table", "did you mean 'linear'"]),
+    # values no design can have
+    case("values_no_design_can_have-NUL in the name", edit(BASE, "name: fourbar", 'name: "a\\0b"'),
+         SPEC, ["name", "control characters"], at="2:7"),
+    case("values_no_design_can_have-escape codes in the name", edit(BASE, "name: fourbar", 'name: "x\\e]0;owned\\a"'),
+         SPEC, ["name", "control characters"], at="2:7"),
+    case("values_no_design_can_have-schema_version true", edit(BASE, "schema_version: 1", "schema_version: true"),
+         SPEC, ["schema_version", "integer 1"], at="1:17"),
+    case("values_no_design_can_have-a coordinate of 1e308", edit(BASE, "  Q: [0.40, 0.0]", "  Q: [1e308, 0.0]"),
+         SPEC, ["points.Q", "1000000000000"], at="6:"),
+    case("overrides_without_a_usable_value-empty --set value", BASE, SPEC, ["--set", "no value"],
+         extra=["--set", "bodies.crank.length="]),
+    case("overrides_without_a_usable_value---set 1e308", BASE, SPEC, ["bodies.crank.length", "1000000000000"],
+         extra=["--set", "bodies.crank.length=1e308"]),
+]
+
+
+@pytest.mark.parametrize("content, code, words, at, command, extra", CASES)
+def test_a_broken_file_gives_its_error(tmp_path, monkeypatch, content, code, words, at, command, extra):
+    """The edit's error: its exit code, key words and location (both found in the built text), no
+    traceback, nothing on stdout, no output file (expect_error)."""
+    if callable(content):
+        content = content()
+    text = content if isinstance(content, str) else ""
+    expect_error(tmp_path, monkeypatch, content, code, [w(text) if callable(w) else w for w in words],
+                 at=at(text) if callable(at) else at, command=command, extra=extra)
+
+
+# ---------------------------------------------------------- cases that check more than the table does
 def test_missing_point_reported_at_every_use(tmp_path, monkeypatch):
     text = edit(BASE, "  B: [0.30417, 0.28428]\n", "")
     msg = expect_error(tmp_path, monkeypatch, text, SPEC, ["point 'B'", "not in points"])
@@ -321,31 +384,6 @@ def test_missing_point_reported_at_every_use(tmp_path, monkeypatch):
         ("end_effector", "end_effector"),
     ]:
         assert f"m.yaml:{line_of(text, needle)}:" in msg and path in msg, (needle, msg)
-
-
-def test_missing_required_field(tmp_path, monkeypatch):
-    text = edit(BASE, "    axle: O\n", "")
-    expect_error(
-        tmp_path,
-        monkeypatch,
-        text,
-        SPEC,
-        ["missing required field 'axle'", "drivers.crank"],
-        at=f"{line_of(text, 'type: rotational')}:",
-    )
-
-
-def test_negative_mass(tmp_path, monkeypatch):
-    text = edit(BASE, "    density: 1.0\n  rocker:", "    density: -1.0\n  rocker:")
-    line = line_of(text, "density: -1.0")
-    expect_error(
-        tmp_path,
-        monkeypatch,
-        text,
-        SPEC,
-        ["greater than 0", "-1.0"],
-        at=f"{line}:{col_of(text, line, '-1.0')}: bodies.coupler.density",
-    )
 
 
 def test_negative_rigid_mass(tmp_path, monkeypatch):
@@ -360,172 +398,11 @@ def test_negative_rigid_mass(tmp_path, monkeypatch):
     assert "bodies.rocker.mass" in flat(runner.invoke(app, ["validate", "m.yaml"]).stderr)
 
 
-@pytest.mark.parametrize(
-    "field, value",
-    [
-        ("density", ".nan"),
-        ("density", ".NaN"),
-        ("length", ".nan"),
-        ("density", ".inf"),
-        ("length", "-.inf"),
-        ("density", "1e400"),
-    ],
-)
-def test_nan_and_infinite_values(tmp_path, monkeypatch, field, value):
-    old = "    density: 1.0\n  rocker:" if field == "density" else "    length: 0.35\n"
-    new = old.replace("1.0" if field == "density" else "0.35", value)
-    text = edit(BASE, old, new)
-    line = line_of(text, f"{field}: {value}")
-    expect_error(
-        tmp_path,
-        monkeypatch,
-        text,
-        SPEC,
-        ["finite number"],
-        at=f"{line}:{col_of(text, line, value)}: bodies.coupler.{field}",
-    )
-
-
-def test_nan_point_coordinate(tmp_path, monkeypatch):
-    text = edit(BASE, "  A: [0.10, 0.0]", "  A: [.nan, 0.0]")
-    expect_error(
-        tmp_path, monkeypatch, text, SPEC, ["finite number", "points.A"], at=f"{line_of(text, '.nan')}:"
-    )
-
-
-def test_wrong_type_string_for_number(tmp_path, monkeypatch):
-    text = edit(BASE, "    length: 0.30\n", "    length: long\n")
-    line = line_of(text, "length: long")
-    expect_error(
-        tmp_path,
-        monkeypatch,
-        text,
-        SPEC,
-        ["valid number", "'long'"],
-        at=f"{line}:{col_of(text, line, 'long')}: bodies.rocker.length",
-    )
-
-
-def test_wrong_type_number_for_list(tmp_path, monkeypatch):
-    text = edit(BASE, "ground: [O, Q]", "ground: 7")
-    expect_error(tmp_path, monkeypatch, text, SPEC, ["ground", "list"], at=f"{line_of(text, 'ground: 7')}:")
-
-
-def test_unknown_body_type(tmp_path, monkeypatch):
-    text = edit(BASE, "    type: bar\n    points: [Q, B]", "    type: rod\n    points: [Q, B]")
-    expect_error(
-        tmp_path,
-        monkeypatch,
-        text,
-        SPEC,
-        ["rod", "bar", "triangle", "rigid"],
-        at=f"{line_of(text, 'type: rod')}:",
-    )
-
-
-def test_schema_version_2(tmp_path, monkeypatch):
-    text = edit(BASE, "schema_version: 1", "schema_version: 2")
-    expect_error(tmp_path, monkeypatch, text, SPEC, ["schema_version", "1", "got 2"], at="1:17")
-
-
-def test_schema_version_missing(tmp_path, monkeypatch):
-    text = edit(BASE, "schema_version: 1\n", "")
-    expect_error(tmp_path, monkeypatch, text, SPEC, ["missing required field 'schema_version'"])
-
-
-def test_triangle_inequality(tmp_path, monkeypatch):
-    text = edit(JANSEN, "lengths: [41.5, 55.8, 40.1]", "lengths: [41.5, 155.8, 40.1]")
-    line = line_of(text, "155.8")
-    expect_error(
-        tmp_path,
-        monkeypatch,
-        text,
-        SPEC,
-        ["triangle 'upper'", "triangle inequality"],
-        at=f"{line}:{col_of(text, line, '[41.5')}: bodies.upper.lengths",
-    )
-
-
-def test_revolute_joint_on_a_body_that_does_not_carry_the_point(tmp_path, monkeypatch):
-    text = edit(BASE, "bodies: [crank, coupler]", "bodies: [crank, rocker]")
-    line = line_of(text, "bodies: [crank, rocker]")
-    expect_error(
-        tmp_path,
-        monkeypatch,
-        text,
-        SPEC,
-        ["joint 'A'", "point 'A'", "body 'rocker'", "does not carry it"],
-        at=f"{line}:{col_of(text, line, 'rocker')}: joints.A.bodies[1]",
-    )
-
-
-def test_driver_with_both_function_and_level(tmp_path, monkeypatch):
-    text = edit(
-        BASE,
-        "drivers:\n",
-        "drivers:\n" + LEVELS_DRIVER + "    level: lo\n    function: {type: constant, value: 0.3}\n",
-    )
-    expect_error(
-        tmp_path,
-        monkeypatch,
-        text,
-        SPEC,
-        ["either function or level", "not both"],
-        at=f"{line_of(text, 'level: lo')}:12: drivers.lift.level",
-        command="validate",
-    )
-
-
-def test_level_not_in_levels(tmp_path, monkeypatch):
-    text = edit(BASE, "drivers:\n", "drivers:\n" + LEVELS_DRIVER + "    level: high\n")
-    expect_error(
-        tmp_path,
-        monkeypatch,
-        text,
-        SPEC,
-        ["level 'high'", "not in levels", "did you mean 'hi'"],
-        at=f"{line_of(text, 'level: high')}:12: drivers.lift.level",
-        command="validate",
-    )
-
-
-def test_distance_driver_without_function_or_level(tmp_path, monkeypatch):
-    text = edit(BASE, "drivers:\n", "drivers:\n" + LEVELS_DRIVER)
-    expect_error(
-        tmp_path,
-        monkeypatch,
-        text,
-        SPEC,
-        ["driver 'lift'", "needs a function or a level"],
-        at=f"{line_of(text, 'type: distance')}:",
-        command="validate",
-    )
-
-
-# ------------------------------------------------------------------------------- model problems
 def test_geometry_that_does_not_assemble_names_joints(tmp_path, monkeypatch):
     text = edit(BASE, "    length: 0.35\n", "    length: 0.9\n")  # coupler far too long
     msg = expect_error(tmp_path, monkeypatch, text, MODEL, ["m.yaml", "does not assemble"])
     joints = re.search(r"look at: (.*)", msg)
     assert joints and {"A", "B"} & set(re.split(r"[,\s]+", joints.group(1))), msg
-
-
-def test_validate_reports_the_same_assembly_failure(tmp_path, monkeypatch):
-    text = edit(BASE, "    length: 0.35\n", "    length: 0.9\n")
-    expect_error(tmp_path, monkeypatch, text, MODEL, ["does not assemble", "look at"], command="validate")
-
-
-# ------------------------------------------------------------------------------- YAML problems
-@pytest.mark.parametrize("content", ["", "\n\n", "# only a comment\n# and another\n", "   \n  \n"])
-def test_empty_or_comments_only(tmp_path, monkeypatch, content):
-    expect_error(
-        tmp_path, monkeypatch, content, SPEC, ["m.yaml", "empty or only comments", "expected a mapping"]
-    )
-
-
-@pytest.mark.parametrize("content", ["---\n", "~\n", "--- # nothing\n...\n"])
-def test_empty_document(tmp_path, monkeypatch, content):
-    expect_error(tmp_path, monkeypatch, content, SPEC, ["m.yaml", "mapping"])
 
 
 def test_yaml_syntax_error_has_line(tmp_path, monkeypatch):
@@ -534,31 +411,6 @@ def test_yaml_syntax_error_has_line(tmp_path, monkeypatch):
     msg = expect_error(tmp_path, monkeypatch, text, SPEC, ["YAML syntax error"])
     m = re.search(r"m\.yaml:(\d+):(\d+)", msg)
     assert m and line <= int(m.group(1)) <= line + 1, msg
-
-
-def test_bad_indentation(tmp_path, monkeypatch):
-    text = edit(BASE, "    length: 0.30\n", "      length: 0.30\n")
-    expect_error(
-        tmp_path, monkeypatch, text, SPEC, ["YAML syntax error"], at=f"{line_of(text, 'length: 0.30')}:"
-    )
-
-
-def test_tab_indentation(tmp_path, monkeypatch):
-    text = edit(BASE, "  Q: [0.40, 0.0]\n", "\tQ: [0.40, 0.0]\n")
-    expect_error(tmp_path, monkeypatch, text, SPEC, ["YAML syntax error"], at=f"{line_of(text, 'Q: [0.40')}:")
-
-
-@pytest.mark.parametrize(
-    "content, kind",
-    [
-        ("- a\n- b\n", "a list"),
-        ("[1, 2, 3]\n", "a list"),
-        ("42\n", "a single value"),
-        ("just words\n", "a single value"),
-    ],
-)
-def test_file_that_is_not_a_mapping(tmp_path, monkeypatch, content, kind):
-    expect_error(tmp_path, monkeypatch, content, SPEC, [kind, "not a mapping"], at="1:1")
 
 
 @pytest.mark.parametrize(
@@ -575,81 +427,6 @@ def test_truncated_file(tmp_path, monkeypatch, cut):
     assert "m.yaml" in msg
 
 
-def test_truncated_mid_mapping_reports_end_of_stream(tmp_path, monkeypatch):
-    cut = "joints:\n  O: {type: revolute, bod"
-    text = BASE[: BASE.index(cut) + len(cut)]
-    expect_error(
-        tmp_path,
-        monkeypatch,
-        text,
-        SPEC,
-        ["YAML syntax error", "stream end"],
-        at=f"{len(text.splitlines())}:",
-    )
-
-
-def test_control_character(tmp_path, monkeypatch):
-    expect_error(
-        tmp_path,
-        monkeypatch,
-        edit(BASE, "name: fourbar", "name: four\x07bar"),
-        SPEC,
-        ["not a readable YAML text", "#x0007"],
-    )
-
-
-def test_merge_keys_rejected(tmp_path, monkeypatch):
-    text = edit(BASE, "units: {length: m, angle: deg, mass: kg}", "u: &u {length: m}\nunits: {<<: *u}")
-    expect_error(tmp_path, monkeypatch, text, SPEC, ["merge keys"], at=f"{line_of(text, 'units:')}:")
-
-
-def test_undefined_alias(tmp_path, monkeypatch):
-    text = edit(BASE, "    length: 0.30\n", "    length: *nope\n")
-    expect_error(tmp_path, monkeypatch, text, SPEC, ["undefined alias"], at=f"{line_of(text, '*nope')}:")
-
-
-def test_non_plain_mapping_key(tmp_path, monkeypatch):
-    text = edit(BASE, "  Q: [0.40, 0.0]\n", "  ? [1, 2]\n  : [0.40, 0.0]\n")
-    expect_error(tmp_path, monkeypatch, text, SPEC, ["plain names"], at=f"{line_of(text, '? [1, 2]')}:")
-
-
-def test_unknown_yaml_tag(tmp_path, monkeypatch):
-    text = edit(BASE, "name: fourbar", "name: !foo x")
-    expect_error(tmp_path, monkeypatch, text, SPEC, ["tag"], at="2:")
-
-
-def test_bad_explicit_tag_value(tmp_path, monkeypatch):
-    text = edit(BASE, "    length: 0.30\n", "    length: !!int x\n")
-    expect_error(tmp_path, monkeypatch, text, SPEC, [], at=f"{line_of(text, '!!int')}:")
-
-
-def test_recursive_alias(tmp_path, monkeypatch):
-    expect_error(tmp_path, monkeypatch, BASE + "description: &a [*a]\n", SPEC, [])
-
-
-def test_deeply_nested_value(tmp_path, monkeypatch):
-    expect_error(tmp_path, monkeypatch, BASE + "description: " + "[" * 2000 + "]" * 2000 + "\n", SPEC, [])
-
-
-# ------------------------------------------------------------------------------- file problems
-def test_binary_garbage(tmp_path, monkeypatch):
-    data = bytes(range(256)) * 3 + os.urandom(200)
-    expect_error(tmp_path, monkeypatch, data, FILE, ["m.yaml", "binary"])
-
-
-def test_png_header(tmp_path, monkeypatch):
-    data = (
-        b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\x00\x00\x00\x10\x00\x00\x00\x10\x08\x06\x00\x00\x00"
-        + os.urandom(64)
-    )
-    expect_error(tmp_path, monkeypatch, data, FILE, ["m.yaml", "binary"])
-
-
-def test_random_bytes_without_nul(tmp_path, monkeypatch):
-    data = bytes(b for b in os.urandom(600) if b) + b"\xff\xfe"
-    expect_error(tmp_path, monkeypatch, data, FILE, ["m.yaml", "not UTF-8"])
-
-
 def test_non_utf8_text(tmp_path, monkeypatch):
     data = BASE.replace("name: fourbar", "name: caf\u00e9").encode("latin-1")
     msg = expect_error(tmp_path, monkeypatch, data, FILE, ["m.yaml", "not UTF-8"])
@@ -663,20 +440,11 @@ def test_utf8_bom_is_accepted(tmp_path, monkeypatch):
     assert res.exit_code == 0, res.stderr
 
 
-def test_missing_file(tmp_path, monkeypatch):
-    expect_error(tmp_path, monkeypatch, None, FILE, ["m.yaml", "no such file"])
-
-
-def test_missing_file_validate(tmp_path, monkeypatch):
-    expect_error(tmp_path, monkeypatch, None, FILE, ["m.yaml", "no such file"], command="validate")
-
-
 def test_directory_given_as_file(tmp_path, monkeypatch):
     (tmp_path / "m.yaml").mkdir()
     expect_error(tmp_path, monkeypatch, None, FILE, ["m.yaml", "directory"])
 
 
-# ----------------------------------------------------------------------------- --set / --driver
 def test_bad_set_path_names_the_allowed_fields(tmp_path, monkeypatch):
     msg = expect_error(
         tmp_path,
@@ -703,73 +471,11 @@ def test_bad_set_path_unknown_body(tmp_path, monkeypatch):
     assert all(b in msg.split("allowed here:", 1)[1] for b in ("coupler", "crank", "rocker")), msg
 
 
-def test_set_without_equals(tmp_path, monkeypatch):
-    expect_error(
-        tmp_path,
-        monkeypatch,
-        BASE,
-        SPEC,
-        ["'bodies.crank.length'", "PATH=VALUE"],
-        extra=["--set", "bodies.crank.length"],
-    )
-
-
-@pytest.mark.parametrize(
-    "value, words",
-    [("-0.2", ["greater than 0"]), ("abc", ["valid number", "'abc'"]), (".nan", ["finite number"])],
-)
-def test_bad_set_value_is_a_schema_error(tmp_path, monkeypatch, value, words):
-    expect_error(
-        tmp_path,
-        monkeypatch,
-        BASE,
-        SPEC,
-        [*words, "bodies.crank.length"],
-        extra=["--set", f"bodies.crank.length={value}"],
-    )
-
-
-def test_set_value_that_breaks_assembly(tmp_path, monkeypatch):
-    expect_error(
-        tmp_path,
-        monkeypatch,
-        BASE,
-        MODEL,
-        ["does not assemble"],
-        extra=["--set", "bodies.coupler.length=0.9"],
-    )
-
-
-def test_set_value_validate(tmp_path, monkeypatch):
-    expect_error(
-        tmp_path,
-        monkeypatch,
-        BASE,
-        SPEC,
-        ["schema_version", "got 2"],
-        command="validate",
-        extra=["--set", "schema_version=2"],
-    )
-
-
 def test_set_inside_a_block_the_file_omits(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "m.yaml").write_text(BASE)
     res = runner.invoke(app, ["validate", "m.yaml", "--set", "gait.ground_line=0"])
     assert res.exit_code == 0, flat(res.stderr)
-
-
-@pytest.mark.parametrize(
-    "setting, words",
-    [
-        ("crank", ["'crank'", "NAME=VALUE"]),
-        ("crnk=1", ["no driver named 'crnk'", "did you mean 'crank'", "drivers: crank"]),
-        ("crank=fast", ["driver 'crank'", "'fast'", "neither a number nor a level", "none declared"]),
-        ("=3", ["no driver named ''"]),
-    ],
-)
-def test_bad_driver_values(tmp_path, monkeypatch, setting, words):
-    expect_error(tmp_path, monkeypatch, BASE, SPEC, words, extra=["--driver", setting])
 
 
 def test_bad_driver_level_lists_the_levels(tmp_path, monkeypatch):
@@ -785,13 +491,6 @@ def test_bad_driver_level_lists_the_levels(tmp_path, monkeypatch):
         extra=["--driver", "lift=top"],
     )
 
-
-def test_driver_value_nan(tmp_path, monkeypatch):
-    expect_error(tmp_path, monkeypatch, BASE, SPEC, ["crank"], extra=["--driver", "crank=nan"])
-
-
-def test_driver_value_inf(tmp_path, monkeypatch):
-    expect_error(tmp_path, monkeypatch, BASE, SPEC, ["crank"], extra=["--driver", "crank=inf"])
 
 
 # ---------------------------------------------------------------------------------- fuzzing
@@ -849,12 +548,6 @@ def test_body_without_type_lists_the_types(tmp_path, monkeypatch):
     assert "discriminator" not in msg, msg
 
 
-def test_unknown_function_type_lists_the_types(tmp_path, monkeypatch):
-    text = edit(BASE, "function: {type: linear,", "function: {type: lineer,")
-    expect_error(tmp_path, monkeypatch, text, SPEC,
-                 ["unknown function type 'lineer'", "constant, linear, harmonic, table", "did you mean 'linear'"])
-
-
 def test_units_block_must_name_its_angle_unit(tmp_path, monkeypatch):
     """The choice (docs/mechanism-files.md): require `angle` in a units block, rather than guess from
     the numbers whether a rate is in deg/s."""
@@ -872,32 +565,3 @@ def test_set_error_is_located_at_the_set_not_the_file(tmp_path, monkeypatch):
     msg = expect_error(tmp_path, monkeypatch, JANSEN, SPEC, ["--set bodies.upper.lengths.1=155.8", "triangle"],
                        extra=["--set", "bodies.upper.lengths.1=155.8"])
     assert msg.split("problem", 1)[1].strip().startswith("--set bodies.upper.lengths.1=155.8 (into m.yaml:"), msg
-
-
-# ------------------------------------------------------------- values no design can have
-@pytest.mark.parametrize(
-    "edit, words, at",
-    [
-        (("name: fourbar", 'name: "a\\0b"'), ["name", "control characters"], "2:7"),
-        (("name: fourbar", 'name: "x\\e]0;owned\\a"'), ["name", "control characters"], "2:7"),
-        (("schema_version: 1", "schema_version: true"), ["schema_version", "integer 1"], "1:17"),
-        (("  Q: [0.40, 0.0]", "  Q: [1e308, 0.0]"), ["points.Q", "1000000000000"], "6:"),
-    ],
-    ids=["NUL in the name", "escape codes in the name", "schema_version true", "a coordinate of 1e308"],
-)
-def test_values_no_design_can_have_are_spec_errors(tmp_path, monkeypatch, edit, words, at):
-    old, new = edit
-    assert old in BASE
-    text = expect_error(tmp_path, monkeypatch, BASE.replace(old, new, 1), SPEC, words)
-    assert f"m.yaml:{at}" in text, text
-
-
-@pytest.mark.parametrize(
-    "option, words",
-    [
-        (["--set", "bodies.crank.length="], ["--set", "no value"]),
-        (["--set", "bodies.crank.length=1e308"], ["bodies.crank.length", "1000000000000"]),
-    ],
-)
-def test_overrides_without_a_usable_value_are_spec_errors(tmp_path, monkeypatch, option, words):
-    expect_error(tmp_path, monkeypatch, BASE, SPEC, words, extra=option)
