@@ -154,8 +154,10 @@ def test_metrics_are_summary_json_and_the_same_streamed(tmp_path):
 
 
 def test_sweep_is_the_command_line_to_the_bit(tmp_path):
-    out = cli_json("sweep", HORSE, "--l3", "min,avg,max", "--analysis", "inverse", "-o", tmp_path / "cli.h5")
-    runs = hl.sweep(hl.load(HORSE), drivers={"L3": ["min", "avg", "max"]}, analysis="inverse", jobs=1)
+    # a cycle in 400 samples (the file's grid has 4000): the same on both sides is what is compared
+    out = cli_json("sweep", HORSE, "--l3", "min,avg,max", "--analysis", "inverse", "--dt", "0.01",
+                   "-o", tmp_path / "cli.h5")
+    runs = hl.sweep(hl.load(HORSE), drivers={"L3": ["min", "avg", "max"]}, analysis="inverse", dt=0.01, jobs=1)
     assert as_json(runs.entries) == out["runs"]
     with ResultsFile(tmp_path / "cli.h5") as rf:
         assert [r.name for r in runs] == rf.run_names
@@ -172,7 +174,7 @@ def test_sweep_is_the_command_line_to_the_bit(tmp_path):
         assert f.run("L3=max").parameters == runs[2].parameters
         for column, values in f.sweep_table.items():
             assert np.array_equal(values, table[column], equal_nan=values.dtype.kind == "f")
-    streamed = hl.sweep(HORSE, drivers={"L3": "min,avg,max"}, analysis="inverse", output=tmp_path / "s.h5")
+    streamed = hl.sweep(HORSE, drivers={"L3": "min,avg,max"}, analysis="inverse", dt=0.01, output=tmp_path / "s.h5")
     assert as_json(streamed.entries) == out["runs"]
     with ResultsFile(tmp_path / "cli.h5") as rf:
         for res in streamed:

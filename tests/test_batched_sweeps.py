@@ -71,7 +71,7 @@ def test_parallel_grouped_sweep_is_the_serial_one(tmp_path):
     for name, extra in (("serial.h5", []), ("jobs.h5", ["--jobs", "2"])):
         out = tmp_path / name
         res = runner.invoke(app, ["sweep", str(HORSE), "--l3", "0.0951582761734:0.165460990836:16", "--analysis",
-                                  "inverse", "--t-end", "0.3", "-o", str(out), *extra])
+                                  "inverse", "--t-end", "0.3", "--dt", "0.005", "-o", str(out), *extra])
         assert res.exit_code == 0, res.stderr
         outs.append(out)
     with ResultsFile(outs[0]) as a, ResultsFile(outs[1]) as b:
@@ -213,11 +213,16 @@ def test_every_reader_works_on_a_sweep_stored_by_default(tmp_path):
     from horseleg_cli.cli.app import app
     from horseleg_cli.simulation.run import stored
 
+    # the shipped horse on a coarser grid (a cycle in 400 samples, not 4000): what is kept, and that
+    # every reader reads it, does not depend on how many samples there are
+    horse = tmp_path / "horse_leg.yaml"
+    horse.write_text(HORSE.read_text().replace("\n  dt: 0.001\n", "\n  dt: 0.01\n", 1))
+    assert "\n  dt: 0.01\n" in horse.read_text()
     files = {}
     for store in ("motion", "all"):
         out = tmp_path / f"{store}.h5"
         extra = [] if store == "motion" else ["--store", "all"]
-        res = runner.invoke(app, ["sweep", str(HORSE), "--l3", "0.0951582761734:0.165460990836:2", "--analysis",
+        res = runner.invoke(app, ["sweep", str(horse), "--l3", "0.0951582761734:0.165460990836:2", "--analysis",
                                   "inverse", "-o", str(out), *extra])
         assert res.exit_code == 0, res.stderr
         files[store] = out
@@ -249,5 +254,5 @@ def test_every_reader_works_on_a_sweep_stored_by_default(tmp_path):
     targets.write_text(yaml.safe_dump({"schema_version": 1, "targets": [
         {"path": {"point": "G", "reference": str(files["motion"]), "run": 1}, "tolerance": 1e-6,
          "drivers": {"L3": 0.165460990836}, "analysis": "inverse"}]}))
-    res = runner.invoke(app, ["check", str(HORSE), "--targets", str(targets)])
+    res = runner.invoke(app, ["check", str(horse), "--targets", str(targets)])
     assert res.exit_code == 0, res.stdout + res.stderr

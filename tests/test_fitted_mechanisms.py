@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import json
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
+from typer.testing import CliRunner
+
+from horseleg_cli.cli.app import app
 
 ROOT = Path(__file__).resolve().parent.parent
 MECHANISMS = ROOT / "mechanisms"
@@ -55,7 +56,7 @@ def test_targets_file_names_the_files_fields(path):
 
 
 @pytest.mark.parametrize("path", FITTED, ids=lambda p: p.stem)
-def test_check_reproduces_the_fit_cost_in_the_header(path):
+def test_check_reproduces_the_fit_cost_in_the_header(path, monkeypatch):
     """`check` with the fit's targets file gives back the cost the header states (sum of weight * r^2
     over the targets), to the header's printed digits, and the header's count of targets that hold."""
     text = path.read_text()
@@ -63,9 +64,9 @@ def test_check_reproduces_the_fit_cost_in_the_header(path):
     assert header, "the file carries fit's header"
     targets = _targets_of(path)
     weights = [t.get("weight", 1.0) for t in yaml.safe_load(targets.read_text())["targets"]]
-    out = subprocess.run([sys.executable, "-m", "horseleg_cli", "check", str(path), "--targets", str(targets),
-                          "--json"], capture_output=True, text=True, cwd=ROOT)
-    assert out.returncode in (0, 9), out.stderr
+    monkeypatch.chdir(ROOT)
+    out = CliRunner().invoke(app, ["check", str(path), "--targets", str(targets), "--json"])
+    assert out.exit_code in (0, 9), out.stderr
     got = json.loads(out.stdout)["targets"]
     assert len(got) == len(weights) == int(header.group(3))
     cost = sum(w * t["r"] ** 2 for w, t in zip(weights, got, strict=True))
@@ -73,7 +74,7 @@ def test_check_reproduces_the_fit_cost_in_the_header(path):
     assert sum(t["pass"] for t in got) == int(header.group(2))
 
 
-def test_the_table2_reconstruction_is_the_fixed_point_of_its_targets_file(tmp_path):
+def test_the_table2_reconstruction_is_the_fixed_point_of_its_targets_file(tmp_path, monkeypatch):
     """`horseleg fit mechanisms/horse_leg.yaml --targets mechanisms/targets/horse_leg.targets.yaml`
     gives back the shipped file: every fitted number to 1e-9 of its value, the coordinates (the pose
     at t = 0) to 1e-9 m (about 9 s: its stages are local least squares). The leg-shaped file is not
@@ -81,9 +82,9 @@ def test_the_table2_reconstruction_is_the_fixed_point_of_its_targets_file(tmp_pa
     (docs/horse_leg_gait.md, section c), and a refit would move it on."""
     path = MECHANISMS / "horse_leg.yaml"
     out = tmp_path / "refit.yaml"
-    r = subprocess.run([sys.executable, "-m", "horseleg_cli", "fit", str(path), "--targets", str(_targets_of(path)),
-                        "-o", str(out), "--json"], capture_output=True, text=True, cwd=ROOT)
-    assert r.returncode in (0, 9), r.stderr  # 9: the file misses some of its targets, on purpose
+    monkeypatch.chdir(ROOT)
+    r = CliRunner().invoke(app, ["fit", str(path), "--targets", str(_targets_of(path)), "-o", str(out), "--json"])
+    assert r.exit_code in (0, 9), r.stderr  # 9: the file misses some of its targets, on purpose
     report = json.loads(r.stdout)
     shipped, refit = yaml.safe_load(path.read_text()), yaml.safe_load(out.read_text())
     assert len(report["parameters"]) == 21

@@ -115,15 +115,12 @@ def test_the_secret_never_reaches_an_export(valid, tmp_path):
 
 
 # ----------------------------------------------------------------------------------- damage
-@pytest.fixture(scope="module")
-def valid_bytes(valid) -> bytes:
-    return valid.read_bytes()
-
-
+# The file is read in the test, not handed to it as bytes: a failing example is reported with its
+# arguments, and a path prints on one line where the file's bytes would fill screens.
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data())
-def test_random_damage_never_gives_an_internal_error(valid_bytes, tmp_path, data):
-    blob = bytearray(valid_bytes)
+def test_random_damage_never_gives_an_internal_error(valid, tmp_path, data):
+    blob = bytearray(valid.read_bytes())
     how = data.draw(st.sampled_from(["flip", "truncate", "zero"]))
     if how == "truncate":
         blob = blob[: data.draw(st.integers(0, len(blob) - 1))]
