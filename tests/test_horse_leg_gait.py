@@ -10,13 +10,14 @@ tests/test_horse_leg_oracle.py."""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from typer.testing import CliRunner
+
+from horseleg_cli.cli.app import app
 
 ROOT = Path(__file__).resolve().parent.parent
 YAML = ROOT / "mechanisms" / "horse_leg_gait.yaml"
@@ -31,8 +32,8 @@ def doc():
 
 
 def _cli(*args, ok=(0,)):
-    out = subprocess.run([sys.executable, "-m", "horseleg_cli", *map(str, args)], capture_output=True, text=True)
-    assert out.returncode in ok, out.stderr
+    out = CliRunner().invoke(app, [str(a) for a in args])
+    assert out.exit_code in ok, out.stderr
     return out.stdout
 
 

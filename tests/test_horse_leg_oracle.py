@@ -9,14 +9,15 @@ different solver, not for a different answer.
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
 from oracles import horse_leg as oracle
+from typer.testing import CliRunner
+
+from horseleg_cli.cli.app import app
 
 ROOT = Path(__file__).resolve().parent.parent
 FILES = ("horse_leg", "horse_leg_gait")
@@ -35,10 +36,9 @@ def product_runs(leg, tmp_path_factory):
     """`horseleg sweep --l3 min,avg,max --analysis inverse` over one crank period: per level, the
     driver value the run used, its times, every point's path and the crank effort."""
     h5 = tmp_path_factory.mktemp(leg.name) / "sweep.h5"
-    r = subprocess.run([sys.executable, "-m", "horseleg_cli", "sweep", str(ROOT / "mechanisms" / f"{leg.name}.yaml"),
-                        "--l3", "min,avg,max", "--analysis", "inverse", "--t-end", "3.1416", "--dt", "0.001",
-                        "-o", str(h5)], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
+    r = CliRunner().invoke(app, ["sweep", str(ROOT / "mechanisms" / f"{leg.name}.yaml"), "--l3", "min,avg,max",
+                                 "--analysis", "inverse", "--t-end", "3.1416", "--dt", "0.001", "-o", str(h5)])
+    assert r.exit_code == 0, r.stderr
     out = {}
     with h5py.File(h5, "r") as f:
         for run in f["runs"].values():
