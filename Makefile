@@ -32,9 +32,11 @@ demo: $(STAMP)
 		$(BIN)/horseleg summary demo-output/$${m}_sweep.h5 || exit $$?; \
 	done
 
-# over every core (pytest-xdist); a line per test file as it finishes, the ten slowest tests at the end
+# over every core (pytest-xdist); a line per test file as it finishes, the ten slowest tests at the end.
+# worksteal: a worker that runs out of tests takes queued ones from the other, so no long test queued
+# behind others keeps a core idle at the end of the run (what --dist load and loadfile can do).
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n auto
+	$(BIN)/python -m pytest -q -n auto --dist worksteal
 
 lint: $(STAMP)
 	$(BIN)/ruff check horseleg_cli tests tools benchmarks

@@ -1311,6 +1311,10 @@ class _FakeService:
 def test_a_scheduler_address_that_is_no_dask_scheduler_is_a_usage_error(tmp_path, monkeypatch, service, words,
                                                                         command):
     monkeypatch.chdir(tmp_path)
+    if service == "silent":  # it says nothing however long the probe waits: a shorter wait proves the same
+        from horseleg_cli.simulation import cluster
+
+        monkeypatch.setattr(cluster, "PROBE_SECONDS", 0.5)
     fake = _FakeService(b"SSH-2.0-OpenSSH_9.2p1 Debian\r\n" if service == "ssh" else b"")
     address = {"silent": fake.address, "ssh": fake.address, "tls": fake.address.replace("tcp", "tls"),
                "refused": "tcp://127.0.0.1:1", "no port": "127.0.0.1"}[service]

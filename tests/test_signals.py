@@ -249,16 +249,19 @@ def test_dask_sweep_stops_and_keeps_finished_runs(tmp_path):
 
 @needs_proc
 def test_a_stopped_sweep_worker_hands_back_its_samples_however_long_packing_them_takes(tmp_path):
-    """A worker's partial run after 2.5 s of solving (70,000 to 150,000 samples, as busy as the machine
-    is) takes it 2 to 5 s of CPU to pack, longer than the grace a worker gets to answer the stop: it
-    answers at once, and the leader waits for its samples (it used to kill it, and record the run
-    without samples)."""
+    """A worker's partial run after 0.9 s of CPU (about 300,000 samples of the closed-form solve,
+    however busy the machine is: CPU time, not wall time) takes it seconds to pack, longer than the
+    grace a worker gets to answer the stop: it answers at once, and the leader waits for its samples
+    (it used to kill it, and record the run without samples)."""
+    from horseleg_cli.simulation.pool import GRACE_SECONDS
+
     run = Horseleg("sweep", JANSEN, "--set", "analysis.t_end=999,999", "--analysis", "kinematic", "--dt", "0.0005",
                    "--jobs", "2", "-o", "s.h5", cwd=tmp_path)
-    wait_until(lambda: len(run.workers()) == 2 and min(cpu_seconds([p]) for p in run.workers()) > 2.5,
-               "both workers several seconds into their runs")
-    code, _ = run.stop(signal.SIGTERM)
+    wait_until(lambda: len(run.workers()) == 2 and min(cpu_seconds([p]) for p in run.workers()) > 0.9,
+               "both workers well into their runs")
+    code, seconds = run.stop(signal.SIGTERM)
     assert code == 130, "".join(run.stderr)
+    assert seconds > GRACE_SECONDS, seconds  # else the runs were packed within the grace: nothing was shown
     runs = runs_of(tmp_path / "s.h5")
     assert sorted(runs) == ["0000_analysis.t_end=999", "0001_analysis.t_end=999"], runs
     for status, samples, last in runs.values():
@@ -316,7 +319,9 @@ def test_a_stopped_check_reports_what_it_evaluated_and_exits_130(tmp_path, jobs)
     long = long.replace("t_end: 3.141592653589793", "t_end: 60")
     (designs / "b_long.yaml").write_text(long + "\nexpect:\n  targets:\n    - {name: finishes, status: ok}\n")
     run = Horseleg("check", designs, "--jobs", jobs, "--junit", "report.xml", "--json", cwd=tmp_path)
-    wait_until(lambda: cpu_seconds(run.processes()) > 4.0, "the long run to be under way")
+    # the four-bar's whole check takes about 0.6 s of CPU, start-up included; 2.5 s leaves it done
+    # and the long run going, with one job or two (each worker's start-up counts)
+    wait_until(lambda: cpu_seconds(run.processes()) > 2.5, "the long run to be under way")
     code, seconds = run.stop(signal.SIGTERM)
     assert code == 130, "".join(run.stderr)
     assert seconds < 5.0, seconds
