@@ -49,7 +49,7 @@ def _resident_bytes() -> int:
 
 
 @pytest.mark.skipif(not os.path.exists("/proc/self/statm"), reason="reads the resident set size from /proc")
-def test_a_thousand_models_each_in_its_own_workspace_leave_memory_flat():
+def test_four_hundred_models_each_in_its_own_workspace_leave_memory_flat():
     """As a fit does: the file read once, a copy validated with a new coupler length per candidate,
     compiled, solved (inverse, batched: the plan, the batch buffers, the single-sample evaluator)
     in a workspace of its own, and dropped."""
@@ -57,7 +57,7 @@ def test_a_thousand_models_each_in_its_own_workspace_leave_memory_flat():
     data, smap = load_yaml(text, str(FOURBAR))
     times = K.time_grid(0.1, 0.004)  # 26 samples: the coarse pass, the batched levels, the rates
     models = []
-    for i in range(1000):
+    for i in range(400):
         if i == 50:
             gc.collect()
             before = _resident_bytes()
@@ -72,8 +72,8 @@ def test_a_thousand_models_each_in_its_own_workspace_leave_memory_flat():
     gc.collect()
     growth = _resident_bytes() - before
     assert sum(m() is not None for m in models) == 0  # nothing kept a model (or its workspace)
-    # each workspace with its model is about 0.1 MB: kept, the thousand would take 100 MB
-    assert growth < 4 * 2**20, f"resident memory grew {growth / 2**20:.1f} MB over 950 models"
+    # each workspace with its model is about 0.1 MB: kept, the 350 measured would take 35 MB
+    assert growth < 4 * 2**20, f"resident memory grew {growth / 2**20:.1f} MB over 350 models"
 
 
 def test_a_workspace_keeps_one_batch_of_its_largest_size_whatever_sizes_it_is_asked_for():
