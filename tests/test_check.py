@@ -679,8 +679,10 @@ def test_a_dask_scheduler_gives_the_serial_result(tmp_path):
     body = "  - {metric: path_length, min: 0.1}\n  - {status: ok, set: {bodies.crank.length: 0.09}}\n"
     p = targets_file(tmp_path, body)
     serial = check_json(FOURBAR, SLIDER, "--targets", p)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster:
+    # workers in this process, but over tcp: every request and result is serialised as to a remote
+    # worker (process workers, which take seconds to start, are tests/test_sweep.py's)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, protocol="tcp",
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
         remote = check_json(FOURBAR, SLIDER, "--targets", p, "--scheduler", cluster.scheduler_address)
     assert remote == serial and serial["passed"]
 
