@@ -47,6 +47,8 @@ def _streamed(request: X.RunRequest):
     (FOURBAR, dict(analysis="kinematic", t_end=20.0, dt=1e-3)),
     (JANSEN, dict(analysis="inverse", t_end=18.0, dt=1e-3)),
     (FOURBAR, dict(analysis="dynamic", integrator="rk4", t_end=17.0, dt=1e-3)),
+    # two segments: the largest violation lies in the first piece, before the tail's first sample
+    (FOURBAR, dict(analysis="dynamic", integrator="rk4", t_end=9.0, dt=1e-3)),
     (FOURBAR, dict(analysis="dynamic", integrator="semi-implicit-euler", t_end=9.0, dt=5e-4)),
 ])
 def test_the_pieces_are_the_run_solved_in_memory(path, options):

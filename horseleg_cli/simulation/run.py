@@ -428,14 +428,17 @@ class _Output:
         cut, pieces = self._kept()
         if not pieces:
             return {}
-        out = {}
+        out, violation = {}, self._violation
         for path, (_, unit) in pieces[0][1].items():
             arrays = [d[path][0] for _, d in pieces]
-            out[path] = ((arrays[0] if len(arrays) == 1 else np.concatenate(arrays))[cut:], unit)
+            whole = arrays[0] if len(arrays) == 1 else np.concatenate(arrays)
+            out[path] = (whole[cut:], unit)
+            if path == "constraint_violation" and cut:  # the samples before the tail, in its first piece
+                violation = max(violation, float(np.max(whole[:cut])))
         v = out.get("constraint_violation")
-        if v is not None and len(v[0]) and self._violation > -math.inf:
+        if v is not None and len(v[0]) and violation > -math.inf:
             arr = v[0].copy()
-            arr[0] = max(arr[0], self._violation)  # the whole run's largest violation is in the tail
+            arr[0] = max(arr[0], violation)  # the whole run's largest violation is in the tail
             out["constraint_violation"] = (arr, v[1])
         return out
 
