@@ -86,6 +86,14 @@ def _reference_attribute(f, run, folder):
     run.attrs["status"] = f["input/mechanism"].ref
 
 
+def _parameters_text(f, run, folder):
+    run.attrs["parameters"] = '"L3"'  # still JSON (the attribute is listed as JSON), a text, not a table
+
+
+def _period_text(f, run, folder):
+    run.attrs["period"] = "3.14"
+
+
 HOSTILE = {
     "external storage": _external_storage,
     "external link": _external_link,
@@ -93,6 +101,8 @@ HOSTILE = {
     "declared 2^40 rows": _huge,
     "soft link": _soft_link,
     "reference attribute": _reference_attribute,
+    "parameters a text": _parameters_text,
+    "period a text": _period_text,
 }
 
 

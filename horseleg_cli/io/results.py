@@ -235,8 +235,38 @@ def _read_attrs(obj: h5py.HLObject) -> dict[str, Any]:
         value = _decode_value(value)
         if key in json_names and isinstance(value, str):
             value = json.loads(value)
+        kind = ATTR_KINDS.get(key)
+        if kind is not None and not _is_kind(value, kind):
+            raise ResultsFileError(f"{obj.name}: attribute {key!r} is {type(value).__name__}, not {kind} "
+                                   "(a damaged file, or not one horseleg wrote)")
         out[key] = value
     return out
+
+
+# What the readers take the attributes they read to be; a damaged file may hold anything in them
+ATTR_KINDS = {
+    "status": "text", "message": "text", "analysis": "text", "mechanism": "text", "end_effector": "text",
+    "reference_point": "text", "store": "text", "kinematics": "text", "unit": "text", "command": "text",
+    "format": "text", "software_version": "text", "created": "text", "integrator": "text",
+    "period": "a number", "dt": "a number", "t_end": "a number", "samples": "a number", "total_mass": "a number",
+    "mobility": "a number", "format_version": "a number",
+    "parameters": "a table of values", "overrides": "a table of values",
+    "driver_names": "a list of texts", "columns": "a list of texts",
+}
+
+
+def _is_kind(value: Any, kind: str) -> bool:
+    def scalar(v: Any) -> bool:  # a JSON table's value (null and true/false included)
+        return v is None or isinstance(v, str | int | float | bool | np.integer | np.floating | np.bool_)
+
+    if kind == "text":
+        return isinstance(value, str)
+    if kind == "a number":
+        return isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool | np.bool_)
+    if kind == "a list of texts":
+        items = value.tolist() if isinstance(value, np.ndarray) else value
+        return isinstance(items, list | tuple) and all(isinstance(v, str) for v in items)
+    return isinstance(value, Mapping) and all(isinstance(k, str) and scalar(v) for k, v in value.items())
 
 
 def _as_storable_array(relpath: str, data: Any) -> np.ndarray:
