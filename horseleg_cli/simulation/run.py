@@ -529,11 +529,14 @@ class RunDatasets(Mapping):
     def group(self, name: str) -> dict:
         if name not in self._made:
             if name.startswith("points/"):
-                made = self._points([name.split("/", 1)[1]], self._state)
+                self._keep_points([name.split("/", 1)[1]], self._state)
             else:
-                made = getattr(self, f"_{name}")()
-            self._made[name] = made if self.store == "all" else stored(made, self.store)
+                self._made[name] = stored(getattr(self, f"_{name}")(), self.store)
         return self._made[name]
+
+    def _keep_points(self, names: Sequence[str], state) -> None:
+        for p, made in self._points(names, state).items():
+            self._made[f"points/{p}"] = stored(made, self.store)
 
     def _names(self):
         for name in self.GROUPS:
@@ -542,10 +545,7 @@ class RunDatasets(Mapping):
                 continue
             missing = [p for p in self.model.point_names if f"points/{p}" not in self._made]
             if missing:  # every point at once, from the one pose evaluation
-                made = self._points(missing, self.state)
-                for p in missing:
-                    part = {k: v for k, v in made.items() if k.split("/")[1] == p}
-                    self._made[f"points/{p}"] = part if self.store == "all" else stored(part, self.store)
+                self._keep_points(missing, self.state)
             yield from (f"points/{p}" for p in self.model.point_names)
 
     def __getitem__(self, path: str):
@@ -591,18 +591,15 @@ class RunDatasets(Mapping):
             out[f"bodies/{b}/qdd"] = (qdd3[:, i], "m/s^2, m/s^2, rad/s^2")
         return out
 
-    def _points(self, names: Sequence[str], state) -> dict:
-        """The points' positions, velocities and accelerations; without `state` from their bodies' alone."""
+    def _points(self, names: Sequence[str], state) -> dict[str, dict]:
+        """Each point's positions, velocities and accelerations; without `state` from their bodies'
+        alone."""
         model, traj = self.model, self.traj
         k = [model.point_index(p) for p in names]
         pos, vel, acc = C.point_kinematics(model, traj.q, traj.qd, traj.qdd, model.point_body[k],
                                            model.point_local[k], state)
-        out = {}
-        for k, p in enumerate(names):
-            out[f"points/{p}/position"] = (pos[:, k], "m")
-            out[f"points/{p}/velocity"] = (vel[:, k], "m/s")
-            out[f"points/{p}/acceleration"] = (acc[:, k], "m/s^2")
-        return out
+        return {p: {f"points/{p}/position": (pos[:, k], "m"), f"points/{p}/velocity": (vel[:, k], "m/s"),
+                    f"points/{p}/acceleration": (acc[:, k], "m/s^2")} for k, p in enumerate(names)}
 
     def _drivers(self) -> dict:
         model, traj = self.model, self.traj
