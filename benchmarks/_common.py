@@ -10,6 +10,7 @@ import datetime as _dt
 import os
 import platform
 import statistics
+import subprocess
 import sys
 import time
 from collections.abc import Callable
@@ -106,6 +107,22 @@ def median_wall_cpu(fn: Callable[[], object], repeat: int = 3) -> tuple[float, f
         wall.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
     return statistics.median(wall), statistics.median(cpu), wall
+
+
+def run_once(cmd: list[str], cwd: Path | None = None, stdout: bool = False
+             ) -> tuple[float, float, int, int, str | None]:
+    """(wall s, CPU s of the child, its peak RSS bytes, exit code, its stdout when `stdout`, else
+    None) of one run of `cmd` (stderr discarded). The CPU time and peak RSS come from wait4, so they
+    are this child's own (with its own children: a fit's worker processes), not those of all
+    children so far."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE if stdout else subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, text=True)
+    out = proc.stdout.read() if stdout else None
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss * 1024, proc.returncode, out
 
 
 def fmt_time(seconds: float) -> str:

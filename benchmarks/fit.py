@@ -34,16 +34,14 @@ import argparse  # noqa: E402
 import json  # noqa: E402
 import re  # noqa: E402
 import statistics  # noqa: E402
-import subprocess  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
-import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-from _common import MECH, interleaved, machine_info, table  # noqa: E402
+from _common import MECH, interleaved, machine_info, run_once, table  # noqa: E402
 
 HORSELEG = str(Path(sys.executable).with_name("horseleg"))
 JANSEN = MECH / "theo_jansen.yaml"
@@ -58,10 +56,10 @@ def log(*a) -> None:
 
 def jansen_problem(work: Path) -> tuple[Path, Path]:
     """The start file and the targets file of problem 1, in `work`."""
-    subprocess.run([HORSELEG, "simulate", str(JANSEN), "-o", str(work / "true.h5")], check=True,
-                   capture_output=True)
-    subprocess.run([HORSELEG, "export", str(work / "true.h5"), "--csv", str(work / "true")], check=True,
-                   capture_output=True)
+    import horseleg_cli as hl
+
+    hl.simulate(JANSEN, output=work / "true.h5")
+    hl.export(work / "true.h5", work / "true")
     text = JANSEN.read_text()
     start = [v * (1 + 0.1 * s) for v, s in zip(TRUE, SIGNS, strict=True)]
     for name, v, new in zip(BARS, TRUE, start, strict=True):
@@ -89,17 +87,16 @@ def foot_path(file: Path) -> np.ndarray:
 
 
 def timed_fit(args: list[str], repeat: int) -> dict:
-    """Median wall and CPU time of `horseleg fit ARGS --json` (children included), and its report."""
+    """Median wall and CPU time of `horseleg fit ARGS --json` (its worker processes included), and
+    its report."""
     walls, cpus, report = [], [], None
     for _ in range(repeat):
-        t0, c0 = time.perf_counter(), os.times()
-        out = subprocess.run([HORSELEG, "fit", *args, "--force", "--json"], capture_output=True, text=True)
-        wall, c1 = time.perf_counter() - t0, os.times()
-        if out.returncode not in (0, 9):
-            raise SystemExit(f"fit failed ({out.returncode}): {out.stderr[-2000:]}")
+        wall, cpu, _, code, out = run_once([HORSELEG, "fit", *args, "--force", "--json"], stdout=True)
+        if code not in (0, 9):
+            raise SystemExit(f"horseleg fit {' '.join(args)} failed with exit {code}")
         walls.append(wall)
-        cpus.append(c1.children_user + c1.children_system - c0.children_user - c0.children_system)
-        report = json.loads(out.stdout)
+        cpus.append(cpu)
+        report = json.loads(out)
     return {"wall": statistics.median(walls), "cpu": statistics.median(cpus), "walls": walls, "report": report}
 
 

@@ -44,7 +44,7 @@ from pathlib import Path  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-from _common import MECH, ROOT, interleaved, machine_info, table  # noqa: E402
+from _common import MECH, ROOT, interleaved, machine_info, run_once, table  # noqa: E402
 
 VENV_BIN = ROOT / ".venv" / "bin"
 HORSELEG = str(VENV_BIN / "horseleg")
@@ -68,17 +68,6 @@ def ratio(a: float | None, b: float | None) -> str:
 
 
 # ----------------------------------------------------------------------------- whole processes
-def run_once(cmd: list[str], cwd: Path) -> tuple[float, float, int, int]:
-    """(wall s, CPU s of the child, its peak RSS bytes, exit code) of one run of `cmd`. The peak
-    RSS comes from wait4, so it is this child's own, not the largest of all children so far."""
-    t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.perf_counter() - t0
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss * 1024, proc.returncode
-
-
 def rounds(commands: dict[str, list[str]], repeat: int, cwd: Path) -> dict[str, dict]:
     """Every command once (warm-up), then `repeat` rounds of all of them in turn (the order rotated
     each round). Medians of wall and CPU time, the largest peak RSS, the last exit code."""
